@@ -1,0 +1,1 @@
+"""Pure types and configuration shared by every layer (stdlib + numpy only)."""

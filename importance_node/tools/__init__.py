@@ -1,0 +1,1 @@
+"""Thin argparse front ends of the ``importance`` subcommands; logic lives elsewhere."""
