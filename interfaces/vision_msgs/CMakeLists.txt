@@ -1,0 +1,18 @@
+cmake_minimum_required(VERSION 3.19)
+project(vision_msgs)
+
+# Needed only with the PyPI wheels; harmless on a regular ROS install.
+include(${CMAKE_CURRENT_SOURCE_DIR}/../cmake/ros_wheels_fix.cmake OPTIONAL)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ObjectHypothesis.msg" "msg/ObjectHypothesisWithPose.msg" "msg/BoundingBox3D.msg" "msg/Detection3D.msg" "msg/Detection3DArray.msg"
+  DEPENDENCIES std_msgs geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,3 @@
+# A class label and its score (by convention in [0, 1]).
+string class_id
+float64 score
