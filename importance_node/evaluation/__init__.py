@@ -1,0 +1,1 @@
+"""Offline evaluation with the paper's protocol: labels, metrics, replay, methods, reports."""
