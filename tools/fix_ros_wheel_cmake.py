@@ -14,7 +14,9 @@ import re
 import sys
 import sysconfig
 
-NUMPY = re.compile(r"/opt/python/cp3\d+-cp3\d+/lib/python3\.\d+/site-packages/numpy/_?core/include")
+NUMPY = re.compile(
+    r"/opt/python/cp3\d+-cp3\d+/lib/python3\.\d+/site-packages/numpy/_?core/include"
+)
 PYINC = re.compile(r"/opt/python/cp3\d+-cp3\d+/include/python3\.\d+")
 
 

@@ -1,0 +1,30 @@
+# The README's two commands. Each first creates or refreshes the project environment
+# (.venv) when it is missing or its pinned inputs changed; a quick no-op otherwise.
+PYTHON ?= python3
+VENV ?= $(CURDIR)/.venv
+export IMPORTANCE_VENV := $(VENV)
+export ROS_LOG_DIR := $(CURDIR)/build/roslog
+# DDS discovery stays on this host.
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+BIN := $(VENV)/bin
+
+.PHONY: all env demo test lint bench clean
+all: test
+
+env:
+	@$(PYTHON) tools/bootstrap.py
+
+demo: env
+	@$(BIN)/python -m importance_node.evaluation.demo --bags bags --out reports/demo
+
+test: env
+	@$(BIN)/python -m pytest test
+
+lint: env
+	@$(BIN)/ruff check . && $(BIN)/ruff format --check . && $(BIN)/mypy
+
+bench: env
+	@$(BIN)/importance bench
+
+clean:
+	rm -rf build install log reports .pytest_cache .mypy_cache .ruff_cache
