@@ -18,6 +18,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.colors import Colormap, Normalize
 from matplotlib.patches import Polygon
 
 from importance_node.core.types import ImportanceResult, TickInput
@@ -45,13 +47,13 @@ def _corners(box: np.ndarray) -> np.ndarray:
     return np.asarray(local @ rot.T + [x, y])
 
 
-def _draw_xy(ax: plt.Axes, xy: np.ndarray | None, **style: object) -> None:
+def _draw_xy(ax: Axes, xy: np.ndarray | None, **style: object) -> None:
     """Plot ego-frame (K, 2) points with x up and y to the left."""
     if xy is not None and len(xy):
         ax.plot(-xy[:, 1], xy[:, 0], **style)
 
 
-def _draw_objects(ax: plt.Axes, frame: SceneFrame, cmap: matplotlib.colors.Colormap) -> None:
+def _draw_objects(ax: Axes, frame: SceneFrame, cmap: Colormap) -> None:
     scores = {s.id: s for s in frame.result.scores}
     truth = {r.object_id: r for r in frame.labels}
     objs = frame.tick.objects
@@ -73,7 +75,7 @@ def _draw_objects(ax: plt.Axes, frame: SceneFrame, cmap: matplotlib.colors.Color
                 color="darkgreen" if label == 1 else "black", zorder=5)  # fmt: skip
 
 
-def _draw_counterfactuals(ax: plt.Axes, frame: SceneFrame) -> None:
+def _draw_counterfactuals(ax: Axes, frame: SceneFrame) -> None:
     for score in frame.result.scores:
         expl = frame.result.explanations.get(score.id)
         if not score.important or expl is None:
@@ -99,7 +101,7 @@ def draw_scene(frame: SceneFrame, path: Path) -> Path:
     _draw_xy(ax, frame.result.ego_plan, color="blue", lw=1.8, marker=".", ms=3, zorder=6,
              label="ego plan")  # fmt: skip
     _draw_counterfactuals(ax, frame)
-    fig.colorbar(plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, 1)), ax=ax,
+    fig.colorbar(plt.cm.ScalarMappable(cmap=cmap, norm=Normalize(0, 1)), ax=ax,
                  fraction=0.04, label="our importance")  # fmt: skip
     ax.set(xlim=(-VIEW_LATERAL, VIEW_LATERAL), ylim=VIEW_FORWARD, aspect="equal",
            xlabel="left <- y [m] -> right", ylabel="x forward [m]")  # fmt: skip

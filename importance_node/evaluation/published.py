@@ -58,7 +58,7 @@ def read_published(path: Path, topic: str | None = None) -> FrameOutputs:
                 )
             outputs: FrameOutputs = {}
             for conn, _, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg: Any = reader.deserialize(raw, conn.msgtype)
                 stamp, frame = _stamp_ns(msg.header), _frame(msg)
                 if stamp in outputs and outputs[stamp] != frame:
                     raise BagReadError(f"{path}: two different results at stamp {stamp}")
