@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -47,7 +48,7 @@ def _corners(box: np.ndarray) -> np.ndarray:
     return np.asarray(local @ rot.T + [x, y])
 
 
-def _draw_xy(ax: Axes, xy: np.ndarray | None, **style: object) -> None:
+def _draw_xy(ax: Axes, xy: np.ndarray | None, **style: Any) -> None:
     """Plot ego-frame (K, 2) points with x up and y to the left."""
     if xy is not None and len(xy):
         ax.plot(-xy[:, 1], xy[:, 0], **style)
