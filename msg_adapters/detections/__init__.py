@@ -1,0 +1,33 @@
+"""Detection adapters: perception object lists -> ego-frame :class:`Objects`.
+
+``get_adapter(name)`` returns the adapter for the node's ``detections_type`` parameter:
+
+* ``derived_object_msgs``: ``derived_object_msgs/ObjectArray`` (CARLA bridge), see
+  :mod:`.derived_objects`;
+* ``vision_msgs``: ``vision_msgs/Detection3DArray`` (4.1.1), see :mod:`.vision`.
+
+Adding a family (e.g. ``autoware_perception_msgs/TrackedObjects``) = one module with a
+converter to :class:`FramedObjects` and one :func:`register_adapter` call below.
+"""
+
+from msg_adapters.detections import derived_objects, vision
+from msg_adapters.detections.base import (
+    DetectionAdapter,
+    FramedObjects,
+    RejectedObjectError,
+    adapter_names,
+    get_adapter,
+    register_adapter,
+)
+
+register_adapter(derived_objects.ADAPTER)
+register_adapter(vision.ADAPTER)
+
+__all__ = [
+    "DetectionAdapter",
+    "FramedObjects",
+    "RejectedObjectError",
+    "adapter_names",
+    "get_adapter",
+    "register_adapter",
+]

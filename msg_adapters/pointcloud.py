@@ -1,0 +1,156 @@
+"""``sensor_msgs/PointCloud2`` <-> (N, 3|4) float32 point arrays.
+
+The cloud is read as **one numpy structured view** over the message buffer (offsets, point
+step, row step and endianness come from the message), never point by point. Any layout
+whose ``x``, ``y``, ``z`` fields are FLOAT32 or FLOAT64 is accepted; ``intensity`` is optional
+and may be of any numeric type; other fields are ignored but must be well formed. Points
+with a non-finite coordinate (NaN/Inf, e.g. the holes of an organized cloud) are dropped.
+"""
+
+from __future__ import annotations
+
+import array
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from sensor_msgs.msg import PointCloud2, PointField
+
+from importance_node.core.types import InvalidInputError
+from msg_adapters.time import stamp_from_ns
+
+# PointField datatype constant -> numpy type code (sensor_msgs/PointField.msg).
+DATATYPES: dict[int, str] = {
+    1: "i1",
+    2: "u1",
+    3: "i2",
+    4: "u2",
+    5: "i4",
+    6: "u4",
+    7: "f4",
+    8: "f8",
+}
+FLOAT_TYPES = (PointField.FLOAT32, PointField.FLOAT64)
+XYZ = ("x", "y", "z")
+
+
+class CloudFormatError(InvalidInputError):
+    """A PointCloud2 whose layout or buffer cannot be read; the message says why."""
+
+
+def _byte_buffer(data: Any) -> npt.NDArray[np.uint8]:
+    """The message's ``data`` as a flat uint8 array without copying where possible."""
+    if isinstance(data, np.ndarray):
+        return np.ascontiguousarray(data, dtype=np.uint8).reshape(-1)
+    try:
+        return np.frombuffer(data, dtype=np.uint8)
+    except TypeError:  # a plain sequence of ints (duck-typed message)
+        return np.asarray(data, dtype=np.uint8).reshape(-1)
+
+
+def _check_fields(msg: Any) -> dict[str, Any]:
+    """Field name -> PointField after checking every field against ``point_step``."""
+    step = int(msg.point_step)
+    fields: dict[str, Any] = {}
+    for f in msg.fields:
+        if f.name in fields:
+            raise CloudFormatError(f"duplicate PointCloud2 field {f.name!r}")
+        code = DATATYPES.get(int(f.datatype))
+        if code is None:
+            raise CloudFormatError(f"field {f.name!r} has unknown datatype {int(f.datatype)}")
+        size = np.dtype(code).itemsize * max(int(f.count), 1)
+        if int(f.offset) < 0 or int(f.offset) + size > step:
+            raise CloudFormatError(
+                f"point_step {step} is smaller than field {f.name!r} "
+                f"(offset {int(f.offset)}, {size} bytes)"
+            )
+        fields[f.name] = f
+    for name in XYZ:
+        if name not in fields:
+            raise CloudFormatError(f"PointCloud2 has no {name!r} field (fields: {list(fields)})")
+        if int(fields[name].datatype) not in FLOAT_TYPES:
+            raise CloudFormatError(
+                f"field {name!r} has datatype {int(fields[name].datatype)}; "
+                "x, y, z must be FLOAT32 (7) or FLOAT64 (8)"
+            )
+    return fields
+
+
+def cloud_view(msg: Any, names: tuple[str, ...] = XYZ) -> npt.NDArray[np.void]:
+    """(height, width) structured view of the fields ``names`` over the message buffer.
+
+    :raises CloudFormatError: for missing or malformed fields, a row step shorter than a
+        row, or a buffer shorter than the declared points.
+    """
+    fields = _check_fields(msg)
+    height, width = int(msg.height), int(msg.width)
+    step, row_step = int(msg.point_step), int(msg.row_step)
+    if height < 0 or width < 0 or (height * width > 0 and step <= 0):
+        raise CloudFormatError(f"invalid size height={height} width={width} step={step}")
+    if height * width > 0 and row_step < width * step:
+        raise CloudFormatError(f"row_step {row_step} < width {width} * point_step {step}")
+    buffer = _byte_buffer(msg.data)
+    needed = (height - 1) * row_step + width * step if height * width > 0 else 0
+    if buffer.size < needed:
+        raise CloudFormatError(
+            f"truncated PointCloud2: data has {buffer.size} bytes, "
+            f"{height}x{width} points of {step} bytes need {needed}"
+        )
+    endian = ">" if bool(msg.is_bigendian) else "<"
+    dtype = np.dtype(
+        {
+            "names": list(names),
+            "formats": [endian + DATATYPES[int(fields[n].datatype)] for n in names],
+            "offsets": [int(fields[n].offset) for n in names],
+            "itemsize": max(step, 1),
+        }
+    )
+    if needed == 0:
+        return np.zeros((height, width), dtype=dtype)
+    return np.ndarray(shape=(height, width), dtype=dtype, buffer=buffer, strides=(row_step, step))
+
+
+def has_intensity(msg: Any) -> bool:
+    return any(f.name == "intensity" for f in msg.fields)
+
+
+def points_from_pointcloud2(msg: Any, *, intensity: bool = True) -> npt.NDArray[np.float32]:
+    """Finite points of a cloud in its own frame (``msg.header.frame_id``).
+
+    :param intensity: also return the ``intensity`` column when the cloud has one.
+    :return: (N, 4) float32 ``x, y, z, intensity`` [m, m, m, sensor units] when the cloud has
+        an intensity field and ``intensity`` is set, else (N, 3) ``x, y, z`` [m]; organized
+        clouds are flattened row by row; points with a non-finite value are dropped.
+    :raises CloudFormatError: see :func:`cloud_view`.
+    """
+    names = (*XYZ, "intensity") if intensity and has_intensity(msg) else XYZ
+    view = cloud_view(msg, names)
+    points = np.empty((view.size, len(names)), dtype=np.float32)
+    for column, name in enumerate(names):
+        # One vectorised (strided) copy per field; the cast handles float64 and endianness.
+        points[:, column] = view[name].reshape(-1)
+    keep = np.isfinite(points).all(axis=1)
+    return points if keep.all() else points[keep]
+
+
+def pointcloud2_from_points(points: npt.ArrayLike, frame_id: str, stamp_ns: int) -> PointCloud2:
+    """Unorganized little-endian FLOAT32 cloud ``x, y, z[, intensity]`` from (N, 3|4) points."""
+    pts = np.ascontiguousarray(points, dtype="<f4")
+    if pts.ndim != 2 or pts.shape[1] not in (3, 4):
+        raise ValueError(f"points must have shape (N, 3) or (N, 4), got {pts.shape}")
+    names = ("x", "y", "z", "intensity")[: pts.shape[1]]
+    msg = PointCloud2()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp_from_ns(stamp_ns)
+    msg.height, msg.width = 1, pts.shape[0]
+    msg.fields = [
+        PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+        for i, n in enumerate(names)
+    ]
+    msg.is_bigendian = False
+    msg.point_step = 4 * pts.shape[1]
+    msg.row_step = msg.point_step * pts.shape[0]
+    # array.array from bytes is ~100x faster than assigning a numpy array to the field.
+    msg.data = array.array("B", pts.tobytes())
+    msg.is_dense = True
+    return msg

@@ -1,0 +1,139 @@
+"""The latest synchronised messages -> one :class:`TickInput` (used live and offline).
+
+:func:`prepare_tick` is the single place where a LiDAR sweep, an object list, an odometry
+message and an optional route become the estimator's input, so the node and the offline
+replay cannot drift apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from importance_node.core.types import InvalidInputError, Objects, TickInput
+from msg_adapters.detections import get_adapter
+from msg_adapters.frames import FrameGraph, RigidTransform, UnknownFrameError
+from msg_adapters.odometry import ego_state_from_odometry, world_to_ego
+from msg_adapters.path import polyline_from_path
+from msg_adapters.pointcloud import points_from_pointcloud2
+from msg_adapters.time import header_ns
+
+
+def _default_mount() -> RigidTransform:
+    return RigidTransform.from_xyz_rpy([0.0, 0.0, 2.4], [0.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
+class TickConfig:
+    """How messages are interpreted.
+
+    :param detections_type: detection adapter name (see :mod:`msg_adapters.detections`).
+    :param lidar_frame: frame id of the LiDAR.
+    :param lidar_mount: transform LiDAR -> ego frame (the mounting pose of the sensor).
+    :param ego_frame: name of the ego frame; ``""`` = the odometry's ``child_frame_id``.
+    :param ego_frame_aliases: other names accepted for the ego frame.
+    :param intensity: pass the LiDAR intensity column on when the cloud has one.
+    :param seed: seed of every tick.
+    """
+
+    detections_type: str = "derived_object_msgs"
+    lidar_frame: str = "ego_vehicle/lidar"
+    lidar_mount: RigidTransform = field(default_factory=_default_mount)
+    ego_frame: str = ""
+    ego_frame_aliases: tuple[str, ...] = ()
+    intensity: bool = True
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class PreparedTick:
+    """A tick input plus what the adapters noticed.
+
+    :param tick: the estimator input.
+    :param ego_frame: frame id of the ego frame (the frame of every output).
+    :param notes: objects or route data left out, with reasons.
+    """
+
+    tick: TickInput
+    ego_frame: str
+    notes: tuple[str, ...] = ()
+
+
+def frame_graph(odom: Any, config: TickConfig) -> FrameGraph:
+    """Frames resolvable at this tick, from the odometry and the static LiDAR mount."""
+    ego_frame = config.ego_frame or odom.child_frame_id
+    if not ego_frame:
+        raise InvalidInputError("odometry has an empty child_frame_id and ego_frame is unset")
+    return FrameGraph(
+        ego_frame=ego_frame,
+        world_frame=odom.header.frame_id,
+        world_to_ego=world_to_ego(ego_state_from_odometry(odom)),
+        sensors={config.lidar_frame: config.lidar_mount},
+        aliases=config.ego_frame_aliases,
+    )
+
+
+def _points(cloud: Any, graph: FrameGraph, config: TickConfig) -> np.ndarray:
+    points = points_from_pointcloud2(cloud, intensity=config.intensity)
+    transform = graph.to_ego(cloud.header.frame_id)
+    if not transform.is_identity() and len(points):
+        points[:, :3] = transform.apply(points[:, :3])
+    return points
+
+
+def _route(route: Any, graph: FrameGraph, notes: list[str]) -> np.ndarray | None:
+    xy = polyline_from_path(route)
+    if len(xy) < 2:
+        notes.append(f"route ignored: {len(xy)} finite distinct poses (need 2)")
+        return None
+    try:
+        to_frame = graph.to_ego(route.header.frame_id)
+    except UnknownFrameError as err:
+        notes.append(f"route ignored: {err}")
+        return None
+    to_world = graph.world_to_ego.inverse().compose(to_frame)
+    if to_world.is_identity():
+        return xy
+    return to_world.apply(np.column_stack([xy, np.zeros(len(xy))]))[:, :2]
+
+
+def prepare_tick(
+    cloud: Any, objects_msg: Any | None, odom: Any, route: Any | None, config: TickConfig
+) -> PreparedTick:
+    """Build the tick for one LiDAR sweep.
+
+    :param cloud: ``sensor_msgs/PointCloud2``; its stamp is the tick's stamp.
+    :param objects_msg: message of the configured detections type, or None (no objects).
+    :param odom: ``nav_msgs/Odometry`` nearest to the sweep.
+    :param route: ``nav_msgs/Path`` or None.
+    :raises InvalidInputError: malformed cloud or odometry, or a frame that cannot be
+        resolved (:class:`~msg_adapters.frames.UnknownFrameError`).
+    """
+    notes: list[str] = []
+    graph = frame_graph(odom, config)
+    points = _points(cloud, graph, config)
+    objects = Objects.empty()
+    if objects_msg is None:
+        notes.append("no objects message: tick has no objects")
+    else:
+        framed = get_adapter(config.detections_type).convert(objects_msg)
+        objects = framed.to_ego(graph.to_ego(framed.frame_id))
+        notes.extend(framed.rejected)
+    tick = TickInput(
+        stamp_ns=header_ns(cloud),
+        points=points,
+        ego=ego_state_from_odometry(odom),
+        objects=objects,
+        route=None if route is None else _route(route, graph, notes),
+        seed=config.seed,
+    )
+    return PreparedTick(tick=tick, ego_frame=graph.ego_frame, notes=tuple(notes))
+
+
+def tick_input_from_messages(
+    cloud: Any, objects_msg: Any | None, odom: Any, route: Any | None, config: TickConfig
+) -> TickInput:
+    """:func:`prepare_tick` without the notes."""
+    return prepare_tick(cloud, objects_msg, odom, route, config).tick
