@@ -1,0 +1,233 @@
+"""The estimator entry point: one call per LiDAR tick, ROS-free.
+
+Stages of :meth:`ImportanceEstimator.step` (names as in ``timings_ms``):
+
+1. ``validate``: check the input (:mod:`importance_node.core.validation`);
+2. ``history``: update object histories by id, derive velocities and headings;
+3. ``path``: the ego's reference path (route if usable, else heading and yaw rate);
+4. ``score``: all counterfactuals at once (removal planner batch, perturbation
+   conflict tensor; :func:`importance_node.scoring.batched.score_batched`);
+5. ``combine``: normalise, combine, threshold, build the result.
+
+No clock is read unless a ``timer`` callable is injected, and no global random state is
+used, so the same inputs give the same result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from importance_node.core.config import EstimatorConfig
+from importance_node.core.geometry import ego_to_world, heading_path, rotate_to_ego, route_path
+from importance_node.core.history import ObjectHistories
+from importance_node.core.scene import BoolArray, RawScores, Scene
+from importance_node.core.types import (
+    Cause,
+    Explanation,
+    FloatArray,
+    ImportanceResult,
+    ObjectClass,
+    ObjectScore,
+    TickInput,
+)
+from importance_node.core.validation import CleanTick, clean_tick
+from importance_node.planner import Planner, make_planner
+from importance_node.planner.idm import path_length
+from importance_node.scoring.batched import score_batched
+from importance_node.scoring.combine import Combined, combine
+
+CLASS_BY_NAME = {
+    "unknown": ObjectClass.UNKNOWN,
+    "vehicle": ObjectClass.VEHICLE,
+    "pedestrian": ObjectClass.PEDESTRIAN,
+    "cyclist": ObjectClass.CYCLIST,
+}
+
+
+class _Stopwatch:
+    def __init__(self, timer: Callable[[], float] | None) -> None:
+        self.timer = timer
+        self.timings: dict[str, float] = {}
+        self._last = timer() if timer else 0.0
+
+    def lap(self, name: str) -> None:
+        if self.timer is not None:
+            now = self.timer()
+            self.timings[name] = (now - self._last) * 1e3
+            self._last = now
+
+
+class ImportanceEstimator:
+    """Per-object importance by counterfactual reasoning, one tick at a time.
+
+    :param config: estimator configuration (defaults if None).
+    :param timer: optional clock in seconds (e.g. ``time.perf_counter``) for stage timings.
+    """
+
+    def __init__(
+        self, config: EstimatorConfig | None = None, timer: Callable[[], float] | None = None
+    ) -> None:
+        self.config = config or EstimatorConfig()
+        self.device = torch.device(self.config.device)
+        self.timer = timer
+        self.planner: Planner = make_planner(self.config)
+        self.histories = ObjectHistories(self.config.history)
+
+    def reset(self) -> None:
+        """Forget all object histories."""
+        self.histories.reset()
+
+    def step(self, tick: TickInput) -> ImportanceResult:
+        """Score every object of ``tick``; raises InvalidInputError on a bad tick."""
+        watch = _Stopwatch(self.timer)
+        clean = clean_tick(tick, self.config.input)  # 1. validate
+        watch.lap("validate")
+        valid = [i for i, r in enumerate(clean.skipped) if r is None]
+        scene = self._scene(tick, clean, valid)  # 2. history, 3. path
+        watch.lap("history_path")
+        raw = self.score(scene)  # 4. score
+        watch.lap("score")
+        result = self._result(tick, clean, valid, raw)  # 5. combine
+        watch.lap("combine")
+        return ImportanceResult(**{**result.__dict__, "timings_ms": watch.timings})
+
+    def score(self, scene: Scene) -> RawScores:
+        """Stage 4, batched; :class:`importance_node.reference.ReferenceEstimator` loops."""
+        with torch.no_grad():
+            return score_batched(scene, self.config, self.planner, self.device)
+
+    def _velocities(
+        self, tick: TickInput, clean: CleanTick, valid: list[int]
+    ) -> tuple[FloatArray, BoolArray]:
+        """(M, 2) ego-axis velocities (0 where unknown) and (M,) known flags."""
+        ids = [tick.objects.ids[i] for i in valid]
+        pose = tick.ego.pose
+        last = self.histories.last_stamp_ns
+        if last is not None and tick.stamp_ns <= last:
+            clean.diagnostics.append("stamp not after the previous tick: histories reset")
+            self.histories.reset()
+        self.histories.update(tick.stamp_ns, ids, ego_to_world(clean.boxes[valid, :2], pose))
+        vel = clean.velocities[valid].copy()
+        for j, oid in enumerate(ids):
+            if np.isnan(vel[j]).any():
+                world = self.histories.velocity(oid)
+                if world is not None:
+                    vel[j] = rotate_to_ego(world[None], float(pose[2]))[0]
+        known: BoolArray = np.asarray(~np.isnan(vel).any(axis=1), dtype=bool)
+        if (~known).any():
+            clean.diagnostics.append(
+                f"{int((~known).sum())} objects without velocity yet: no perturbation score"
+            )
+        return np.where(known[:, None], vel, 0.0), known
+
+    def _scene(self, tick: TickInput, clean: CleanTick, valid: list[int]) -> Scene:
+        cfg = self.config.planner
+        vel, known = self._velocities(tick, clean, valid)
+        boxes = clean.boxes[valid]
+        speed = np.hypot(vel[:, 0], vel[:, 1])
+        yaw = np.stack([np.cos(boxes[:, 6]), np.sin(boxes[:, 6])], axis=1)
+        moving = speed > self.config.perturbation.min_heading_speed
+        headings = np.where(moving[:, None], vel / np.maximum(speed, 1e-9)[:, None], yaw)
+        ego_speed = max(float(tick.ego.speed), 0.0)
+        length = path_length(cfg, ego_speed)
+        path = None
+        if clean.route_ego is not None:
+            path = route_path(
+                clean.route_ego,
+                length,
+                cfg.path_step,
+                cfg.route_max_offset,
+                cfg.route_join_distance,
+            )
+            if path is None:
+                clean.diagnostics.append("route too far from the ego: following the heading")
+        if path is None:
+            path = heading_path(ego_speed, float(tick.ego.yaw_rate), length, cfg.path_step)
+        return Scene(clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings)
+
+    def _result(
+        self, tick: TickInput, clean: CleanTick, valid: list[int], raw: RawScores
+    ) -> ImportanceResult:
+        cfg = self.config
+        boxes = clean.boxes[valid]
+        distance = np.hypot(boxes[:, 0], boxes[:, 1])
+        ped_classes = {CLASS_BY_NAME[n] for n in cfg.pedestrian.classes}
+        is_ped = np.array([clean.classes[i] in ped_classes for i in valid], dtype=bool)
+        comb = combine(raw, distance, is_ped, cfg)
+        scores: list[ObjectScore] = []
+        explanations: dict[str, Explanation] = {}
+        slot = {i: j for j, i in enumerate(valid)}
+        for i, oid in enumerate(tick.objects.ids):
+            if i not in slot:
+                scores.append(_skipped_score(oid, clean, i))
+                continue
+            j = slot[i]
+            scores.append(self._object_score(oid, clean.classes[i], j, raw, comb, distance[j]))
+            explanations[oid] = _explanation(raw, j)
+        return ImportanceResult(
+            stamp_ns=int(tick.stamp_ns),
+            scores=tuple(scores),
+            ego_plan=raw.plan,
+            plan_dt=cfg.planner.dt,
+            threshold=cfg.threshold,
+            explanations=explanations,
+            diagnostics=tuple(clean.diagnostics),
+        )
+
+    def _object_score(
+        self, oid: str, cls: ObjectClass, j: int, raw: RawScores, comb: Combined, dist: float
+    ) -> ObjectScore:
+        steps = raw.plan.shape[0]
+        index = int(raw.conflict_index[j])
+        hit = 0 <= index < steps
+        importance = float(comb.importance[j])
+        return ObjectScore(
+            id=oid,
+            object_class=cls,
+            importance=importance,
+            important=importance >= self.config.threshold and importance > 0.0,
+            removal=float(comb.removal[j]),
+            perturbation=float(comb.perturbation[j]),
+            removal_raw=float(raw.removal_raw[j]),
+            perturbation_raw=float(comb.perturbation_raw[j]),
+            proximity=float(comb.proximity[j]),
+            cause=comb.causes[j],
+            conflict_index=index if hit else -1,
+            time_to_conflict=(index + 1) * self.config.planner.dt if hit else float("nan"),
+            distance=float(dist),
+        )
+
+
+def _explanation(raw: RawScores, j: int) -> Explanation:
+    def opt(a: FloatArray) -> FloatArray | None:
+        return None if np.isnan(a).any() else a
+
+    return Explanation(
+        removal_plan=opt(raw.removal_plans[j]),
+        object_trajectory=opt(raw.object_traj[j]),
+        ego_trajectory=opt(raw.ego_traj[j]),
+    )
+
+
+def _skipped_score(oid: str, clean: CleanTick, i: int) -> ObjectScore:
+    box = clean.boxes[i]
+    dist = float(np.hypot(box[0], box[1])) if np.all(np.isfinite(box[:2])) else float("nan")
+    return ObjectScore(
+        id=str(oid),
+        object_class=clean.classes[i],
+        importance=0.0,
+        important=False,
+        removal=0.0,
+        perturbation=0.0,
+        removal_raw=float("nan"),
+        perturbation_raw=float("nan"),
+        proximity=0.0,
+        cause=Cause.NONE,
+        conflict_index=-1,
+        time_to_conflict=float("nan"),
+        distance=dist,
+        skipped=clean.skipped[i],
+    )

@@ -1,0 +1,1 @@
+"""Counterfactual scoring: removal, perturbations, combination."""

@@ -1,0 +1,75 @@
+"""From raw counterfactual results to normalised scores, importance and cause."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from importance_node.core.config import EstimatorConfig
+from importance_node.core.scene import BoolArray, IntArray, RawScores
+from importance_node.core.types import Cause, FloatArray
+from importance_node.scoring.perturbation import pair_cause
+
+
+@dataclass(frozen=True)
+class Combined:
+    """Per-object (M,) arrays of the final scores."""
+
+    importance: FloatArray
+    removal: FloatArray
+    perturbation: FloatArray
+    perturbation_raw: FloatArray
+    proximity: FloatArray
+    causes: list[Cause]
+
+
+def perturbation_raw(index: IntArray, steps: int, index_weighting: bool) -> FloatArray:
+    """``-index`` of the earliest conflict, ``-K`` for none, NaN where not evaluated.
+
+    Without index weighting every conflict scores 0 (the maximum), as in the ablation.
+    """
+    hit = (index >= 0) & (index < steps)
+    value = -index.astype(np.float64) if index_weighting else np.zeros(len(index))
+    out = np.where(hit, value, -float(steps))
+    return np.where(index < 0, np.nan, out)
+
+
+def normalize(
+    removal_raw: FloatArray, pert_raw: FloatArray, config: EstimatorConfig
+) -> tuple[FloatArray, FloatArray]:
+    """Live normalisation with the fixed constants of ``config.normalization``."""
+    nc = config.normalization
+    removal = np.clip(np.nan_to_num(removal_raw, nan=0.0) / nc.removal_max, 0.0, 1.0)
+    span = nc.perturbation_max - nc.perturbation_min
+    pert = np.clip((pert_raw - nc.perturbation_min) / span, 0.0, 1.0)
+    return removal, np.nan_to_num(pert, nan=0.0)
+
+
+def combine(
+    raw: RawScores, distance: FloatArray, is_pedestrian: BoolArray, config: EstimatorConfig
+) -> Combined:
+    """importance = max(normalised removal, normalised perturbation); pedestrians per
+    ``pedestrian.method`` (proximity ``clip(1 - d / proximity_range, 0, 1)``)."""
+    steps = raw.plan.shape[0]
+    p_raw = perturbation_raw(raw.conflict_index, steps, config.perturbation.index_weighting)
+    removal, pert = normalize(raw.removal_raw, p_raw, config)
+    counterfactual = np.maximum(removal, pert)
+    proximity = np.clip(1.0 - distance / config.pedestrian.proximity_range, 0.0, 1.0)
+    method = config.pedestrian.method
+    ped_value = proximity if method == "proximity" else counterfactual
+    if method == "max":
+        ped_value = np.maximum(counterfactual, proximity)
+    importance = np.where(is_pedestrian, ped_value, counterfactual)
+    causes = []
+    for i in range(len(importance)):
+        by_proximity = is_pedestrian[i] and method != "counterfactual"
+        if importance[i] <= 0.0:
+            causes.append(Cause.NONE)
+        elif by_proximity and (method == "proximity" or proximity[i] >= counterfactual[i]):
+            causes.append(Cause.PROXIMITY)
+        elif removal[i] >= pert[i]:
+            causes.append(Cause.REMOVAL)
+        else:
+            causes.append(pair_cause(int(raw.object_code[i]), int(raw.ego_code[i])))
+    return Combined(importance, removal, pert, p_raw, proximity, causes)

@@ -1,0 +1,182 @@
+"""Trajectory perturbations of objects and ego, and the earliest-conflict search.
+
+Every trajectory is sampled on the ego plan's time base: sample k at ``(k + 1) * dt``
+(the authors' code pairs 0.25 s plan waypoints with 0.21 s forecasts by index; this
+module does not). Variant codes, in the order pairs are searched (first wins on ties):
+0 the forecast / plan, 1 hard stop, 2 speed-up, 3 lane change left, 4 lane change right.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from importance_node.core.config import PerturbationConfig
+from importance_node.core.types import Cause
+
+FORECAST, HARD_STOP, SPEED_UP, LANE_LEFT, LANE_RIGHT = range(5)
+OBJECT_CAUSES = (
+    Cause.OBJECT_FORECAST,
+    Cause.OBJECT_HARD_STOP,
+    Cause.OBJECT_SPEED_UP,
+    Cause.OBJECT_LANE_CHANGE_LEFT,
+    Cause.OBJECT_LANE_CHANGE_RIGHT,
+)
+EGO_CAUSES = (
+    Cause.NONE,
+    Cause.EGO_HARD_STOP,
+    Cause.EGO_SPEED_UP,
+    Cause.EGO_LANE_CHANGE_LEFT,
+    Cause.EGO_LANE_CHANGE_RIGHT,
+)
+
+
+def variant_codes(cfg: PerturbationConfig, perturbed: bool) -> list[int]:
+    """The variant codes in use: always the unperturbed one, then the enabled ones."""
+    codes = [FORECAST]
+    if perturbed:
+        codes += [HARD_STOP] if cfg.hard_stop else []
+        codes += [SPEED_UP] if cfg.speed_up else []
+        codes += [LANE_LEFT, LANE_RIGHT] if cfg.lane_change else []
+    return codes
+
+
+def pair_cause(object_code: int, ego_code: int) -> Cause:
+    """The cause named for a conflict between an object variant and an ego variant."""
+    if object_code != FORECAST:
+        return OBJECT_CAUSES[object_code]
+    if ego_code != FORECAST:
+        return EGO_CAUSES[ego_code]
+    return Cause.OBJECT_FORECAST
+
+
+def lane_change_offsets(
+    s: torch.Tensor, s0: torch.Tensor, cfg: PerturbationConfig
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Longitudinal and lateral (>= 0) offsets after travelling ``s`` metres.
+
+    The agent keeps straight for ``s0`` metres (its speed x ``lane_change_delay``), then
+    moves at ``lane_change_angle_deg`` until it is ``lane_width`` to the side, then
+    straight again. Travel is along the manoeuvre, so a stopped agent does not move.
+    """
+    theta = math.radians(cfg.lane_change_angle_deg)
+    ramp = cfg.lane_width / math.sin(theta)
+    u = (s - s0).clamp(0.0, ramp)
+    return s - u * (1.0 - math.cos(theta)), u * math.sin(theta)
+
+
+def object_variants(
+    pos: torch.Tensor,
+    vel: torch.Tensor,
+    heading: torch.Tensor,
+    times: torch.Tensor,
+    codes: list[int],
+    cfg: PerturbationConfig,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Object trajectories per variant and whether each variant is static.
+
+    :param pos: (M, 2) current centres [m]; ``vel``: (M, 2) [m/s]; ``heading``: (M, 2)
+        unit vectors the lane change is measured from; ``times``: (K,) [s].
+    :returns: (M, V, K, 2) trajectories and (M, V) bool static flags.
+    """
+    speed = torch.linalg.vector_norm(vel, dim=1)
+    forecast = pos[:, None] + vel[:, None] * times[None, :, None]
+    k_stop = min(cfg.hard_stop_index, times.shape[0] - 1)
+    normal = torch.stack([-heading[:, 1], heading[:, 0]], dim=1)
+    trajs, static = [], []
+    for code in codes:
+        if code == FORECAST:
+            trajs.append(forecast)
+            static.append(speed < cfg.static_speed)
+        elif code == HARD_STOP:
+            trajs.append(forecast[:, k_stop : k_stop + 1].expand_as(forecast))
+            static.append(torch.ones_like(speed, dtype=torch.bool))
+        elif code == SPEED_UP:
+            trajs.append(pos[:, None] + cfg.speed_up_factor * vel[:, None] * times[None, :, None])
+            static.append(speed * cfg.speed_up_factor < cfg.static_speed)
+        else:
+            side = 1.0 if code == LANE_LEFT else -1.0
+            s = speed[:, None] * times[None]
+            lon, lat = lane_change_offsets(s, (speed * cfg.lane_change_delay)[:, None], cfg)
+            trajs.append(
+                pos[:, None]
+                + lon[..., None] * heading[:, None]
+                + side * lat[..., None] * normal[:, None]
+            )
+            static.append(speed < cfg.static_speed)
+    return torch.stack(trajs, dim=1), torch.stack(static, dim=1)
+
+
+def _segment_directions(seg: torch.Tensor, seg_len: torch.Tensor) -> torch.Tensor:
+    """Unit directions of polyline segments; zero-length ones take the last valid one."""
+    valid = seg_len > 1e-9
+    ar = torch.arange(seg.shape[0], device=seg.device)
+    last = torch.cummax(torch.where(valid, ar, -1), dim=0).values
+    unit = seg / seg_len.clamp(min=1e-9)[:, None]
+    x_axis = torch.tensor([1.0, 0.0], dtype=seg.dtype, device=seg.device)
+    return torch.where((last >= 0)[:, None], unit[last.clamp(min=0)], x_axis)
+
+
+def ego_lane_change(
+    plan: torch.Tensor, speed: float, side: float, cfg: PerturbationConfig
+) -> torch.Tensor:
+    """The plan with a lane change laid along it: offsets follow the plan's own shape."""
+    poly = torch.cat([torch.zeros_like(plan[:1]), plan], dim=0)
+    seg = poly[1:] - poly[:-1]
+    seg_len = torch.linalg.vector_norm(seg, dim=1)
+    cum = torch.cat([torch.zeros_like(seg_len[:1]), torch.cumsum(seg_len, 0)])
+    s0 = torch.full_like(cum[1:], speed * cfg.lane_change_delay)
+    lon, lat = lane_change_offsets(cum[1:], s0, cfg)
+    i = (torch.searchsorted(cum, lon, right=True) - 1).clamp(0, seg.shape[0] - 1)
+    direction = _segment_directions(seg, seg_len)[i]
+    normal = torch.stack([-direction[:, 1], direction[:, 0]], dim=1)
+    return poly[i] + (lon - cum[i])[:, None] * direction + side * lat[:, None] * normal
+
+
+def ego_variants(
+    plan: torch.Tensor, speed: float, codes: list[int], cfg: PerturbationConfig
+) -> torch.Tensor:
+    """(V, K, 2) ego trajectories per variant code from the (K, 2) plan."""
+    k_stop = min(cfg.hard_stop_index, plan.shape[0] - 1)
+    out = []
+    for code in codes:
+        if code == FORECAST:
+            out.append(plan)
+        elif code == HARD_STOP:
+            out.append(plan[k_stop : k_stop + 1].expand_as(plan))
+        elif code == SPEED_UP:
+            out.append(cfg.speed_up_factor * plan)
+        else:
+            out.append(ego_lane_change(plan, speed, 1.0 if code == LANE_LEFT else -1.0, cfg))
+    return torch.stack(out, dim=0)
+
+
+def earliest_conflicts(
+    objects: torch.Tensor,
+    static: torch.Tensor,
+    usable: torch.Tensor,
+    ego: torch.Tensor,
+    cfg: PerturbationConfig,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Earliest closest-approach conflict of every object over all variant pairs.
+
+    A pair conflicts when its closest approach (same-time centre distance) is under the
+    safety distance of the object variant (static or moving); its index is the argmin.
+
+    :param objects: (M, Vo, K, 2); ``static``: (M, Vo) bool; ``usable``: (M,) bool.
+    :param ego: (Ve, K, 2).
+    :returns: (M,) int64 conflict index (K when none), (M,) object variant position and
+        (M,) ego variant position of the chosen pair.
+    """
+    n_obj, n_ov, n_k = objects.shape[0], objects.shape[1], objects.shape[2]
+    n_ev = ego.shape[0]
+    diff = objects[:, :, None] - ego[None, None]
+    dist = torch.sqrt((diff * diff).sum(-1))
+    k_min = torch.argmin(dist, dim=-1)
+    d_min = dist.gather(-1, k_min[..., None]).squeeze(-1)
+    tau = torch.where(static, cfg.static_distance, cfg.moving_distance)[:, :, None]
+    index = torch.where(d_min < tau, k_min, n_k)
+    index = torch.where(usable[:, None, None], index, n_k).reshape(n_obj, n_ov * n_ev)
+    best = torch.argmin(index, dim=1)
+    return index.gather(1, best[:, None]).squeeze(1), best // n_ev, best % n_ev
