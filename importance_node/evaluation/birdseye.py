@@ -28,7 +28,12 @@ from importance_node.evaluation.labels import LabelRow
 
 VIEW_FORWARD = (-20.0, 60.0)  # [m] ego x range drawn
 VIEW_LATERAL = 30.0  # [m] |ego y| drawn
-MAX_POINTS = 40000  # drawn points (every k-th) to keep the PNG small and fast
+MAX_POINTS = 40000
+CAPTION = (
+    "red: ego; blue: ego plan; fill: our importance; outline: annotators' label (thick green "
+    "= important,\ndashed grey = ignored), marks/N beside it; magenta dashed: plan without "
+    "the object; orange/red dotted: conflicting object/ego variants"
+)  # drawn points (every k-th) to keep the PNG small and fast
 
 
 @dataclass(frozen=True)
@@ -105,13 +110,10 @@ def draw_scene(frame: SceneFrame, path: Path) -> Path:
     fig.colorbar(plt.cm.ScalarMappable(cmap=cmap, norm=Normalize(0, 1)), ax=ax,
                  fraction=0.04, label="our importance")  # fmt: skip
     ax.set(xlim=(-VIEW_LATERAL, VIEW_LATERAL), ylim=VIEW_FORWARD, aspect="equal",
-           xlabel="left <- y [m] -> right", ylabel="x forward [m]")  # fmt: skip
-    ax.set_title(
-        f"{frame.scene} @ {frame.tick.stamp_ns / 1e9:.2f} s  (green outline = important by "
-        "annotators; magenta = plan without object; orange/red = conflicting pair)",
-        fontsize=7,
-    )
-    fig.tight_layout()
+           xlabel="left  <-  lateral [m]  ->  right", ylabel="forward [m]")  # fmt: skip
+    ax.set_title(f"{frame.scene} @ {frame.tick.stamp_ns / 1e9:.2f} s", fontsize=9)
+    fig.text(0.01, 0.005, CAPTION, fontsize=6, va="bottom")
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     fig.savefig(path)
     plt.close(fig)
     return path

@@ -73,12 +73,22 @@ def has_raw(records: list[ObjectRecord]) -> bool:
 
 
 def importance_score(records: list[ObjectRecord]) -> FloatArray:
-    """IS = max(RS / max RS, minmax VS) over the records, raw scores pooled (paper)."""
-    rs = np.nan_to_num(np.array([r.removal_raw for r in records], dtype=np.float64), nan=0.0)
+    """IS = max(RS / max RS, minmax VS) over the records, raw scores pooled (paper).
+
+    A NaN raw score means the component was not computed for that object (no LiDAR point
+    for removal, or the counterfactual switched off by an ablation); it contributes 0 and
+    takes no part in the pooled max / min-max.
+    """
+    rs = np.array([r.removal_raw for r in records], dtype=np.float64)
     vs = np.array([r.perturbation_raw for r in records], dtype=np.float64)
-    rs_max = float(rs.max()) if rs.size else 0.0
-    rs_norm = rs / rs_max if rs_max > 0.0 else np.zeros_like(rs)
-    return np.asarray(np.maximum(rs_norm, minmax(vs)))
+    rs_norm, vs_norm = np.zeros_like(rs), np.zeros_like(vs)
+    finite = np.isfinite(rs)
+    rs_max = float(rs[finite].max()) if finite.any() else 0.0
+    if rs_max > 0.0:
+        rs_norm[finite] = rs[finite] / rs_max
+    finite = np.isfinite(vs)
+    vs_norm[finite] = minmax(vs[finite])
+    return np.asarray(np.maximum(rs_norm, vs_norm))
 
 
 def pedestrian_fallback(records: list[ObjectRecord], score: FloatArray) -> FloatArray:

@@ -1,0 +1,59 @@
+"""``importance calibrate PATH... --out FILE``: fit the node's live normalization constants.
+
+Exit status: 0 written, 1 when scenes failed (the file is still written from the others)
+or nothing could be fitted, 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from importance_node.evaluation.calibrate import calibrate, describe, write_calibration
+from importance_node.evaluation.params import NODE_NAME, config_from_params
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "paths",
+        nargs="+",
+        type=Path,
+        help="labelled bag folders or folders of bags to calibrate on",
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, help="parameter YAML to write (load with --params-file)"
+    )
+    parser.add_argument(
+        "--params-file",
+        type=Path,
+        help="start from this node parameter YAML instead of the defaults",
+    )
+    parser.add_argument("--node-name", default=NODE_NAME, help="node name in the YAML files")
+    parser.add_argument(
+        "--jobs",
+        "-j",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes for the replays",
+    )
+    parser.set_defaults(func=run)  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        base = config_from_params(args.params_file, args.node_name)
+    except (OSError, ValueError) as err:
+        print(f"cannot use --params-file: {err}", file=sys.stderr)
+        return 2
+    try:
+        result = calibrate(args.paths, base, max(1, args.jobs))
+    except ValueError as err:
+        print(f"calibration failed: {err}", file=sys.stderr)
+        return 1
+    print(describe(result))
+    for failure in result.failures:
+        print(f"FAILED: {failure}")
+    print(f"wrote {write_calibration(result, args.out, args.node_name)}")
+    return 1 if result.failures else 0

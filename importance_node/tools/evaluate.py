@@ -1,0 +1,97 @@
+"""``importance eval PATH...``: score labelled bags (or recordings of the node) like the paper.
+
+Exit status: 0 when every scene was evaluated, 1 when any failed (each listed by name),
+2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from importance_node.evaluation.calibrate import overlap_warning
+from importance_node.evaluation.params import NODE_NAME, config_from_params
+from importance_node.evaluation.pipeline import (
+    evaluate_offline,
+    evaluate_published,
+    print_evaluation,
+    write_report,
+)
+from importance_node.evaluation.tables import FULL
+from importance_node.evaluation.variants import VARIANTS
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "paths",
+        nargs="+",
+        type=Path,
+        help="bag folders or folders of bags, each with <bag>.labels.csv beside it",
+    )
+    parser.add_argument(
+        "--published",
+        type=Path,
+        metavar="RECORDING",
+        help="evaluate what the node published instead of replaying: a bag "
+        "recorded by 'importance record' (one source bag) or a folder of "
+        "recordings named after the scenes",
+    )
+    parser.add_argument(
+        "--topic",
+        help="result topic in the recording (default: the only "
+        "importance_msgs/ObjectImportanceArray topic)",
+    )
+    parser.add_argument(
+        "--params-file",
+        type=Path,
+        help="node parameter YAML (e.g. config/calibration.yaml) to evaluate with",
+    )
+    parser.add_argument("--node-name", default=NODE_NAME, help="node name in --params-file")
+    parser.add_argument(
+        "--no-ablations",
+        action="store_true",
+        help="replay only the full method (no ablation rows)",
+    )
+    parser.add_argument("--no-pictures", action="store_true", help="skip bird's-eye PNGs")
+    parser.add_argument(
+        "--jobs",
+        "-j",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes for the replays (default: CPU count)",
+    )
+    parser.add_argument(
+        "--out", type=Path, help="write the report (tables, curves, pictures) here"
+    )
+    parser.set_defaults(func=run)  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.jobs < 1:
+        print("--jobs must be >= 1", file=sys.stderr)
+        return 2
+    if args.published is not None:
+        evaluation = evaluate_published(args.paths, args.published, args.topic)
+    else:
+        try:
+            config = config_from_params(args.params_file, args.node_name)
+        except (OSError, ValueError) as err:
+            print(f"cannot use --params-file: {err}", file=sys.stderr)
+            return 2
+        variants = (FULL,) if args.no_ablations else VARIANTS
+        evaluation = evaluate_offline(
+            args.paths,
+            config,
+            variants,
+            args.jobs,
+            pictures=args.out is not None and not args.no_pictures,
+        )
+    print_evaluation(evaluation)
+    warning = overlap_warning(args.params_file, evaluation.scenes)
+    if warning:
+        print(warning)
+    if args.out is not None:
+        print(f"report: {write_report(evaluation, args.out, args.paths).resolve()}")
+    return evaluation.exit_code
