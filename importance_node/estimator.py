@@ -38,6 +38,7 @@ from importance_node.planner import Planner, make_planner
 from importance_node.planner.idm import path_length
 from importance_node.scoring.batched import score_batched
 from importance_node.scoring.combine import Combined, combine
+from importance_node.scoring.perturbation import EGO_CAUSES, OBJECT_CAUSES
 
 CLASS_BY_NAME = {
     "unknown": ObjectClass.UNKNOWN,
@@ -198,6 +199,8 @@ class ImportanceEstimator:
             conflict_index=index if hit else -1,
             time_to_conflict=(index + 1) * self.config.planner.dt if hit else float("nan"),
             distance=float(dist),
+            object_variant=OBJECT_CAUSES[int(raw.object_code[j])] if hit else Cause.NONE,
+            ego_variant=EGO_CAUSES[int(raw.ego_code[j])] if hit else Cause.NONE,
         )
 
 

@@ -151,6 +151,11 @@ class ObjectScore:
     ``removal`` and ``perturbation`` are the live-normalised scores in [0, 1].
     ``skipped`` holds a reason when the object could not be scored (its scores are then 0
     and ``importance`` is 0).
+    ``conflict_index`` is the waypoint index of the earliest conflict (-1 when none) and
+    ``time_to_conflict`` its time ``(index + 1) * plan_dt`` [s] (NaN when none);
+    ``distance`` is the 2D distance from the ego origin to the box centre [m].
+    ``object_variant`` / ``ego_variant`` name the two members of the conflicting pair
+    (``OBJECT_FORECAST`` / ``NONE`` for the unperturbed ones; ``NONE`` when no conflict).
     """
 
     id: str
@@ -167,6 +172,8 @@ class ObjectScore:
     time_to_conflict: float
     distance: float
     skipped: str | None = None
+    object_variant: Cause = Cause.NONE
+    ego_variant: Cause = Cause.NONE
 
 
 @dataclass(frozen=True)

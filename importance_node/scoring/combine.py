@@ -30,7 +30,7 @@ def perturbation_raw(index: IntArray, steps: int, index_weighting: bool) -> Floa
     Without index weighting every conflict scores 0 (the maximum), as in the ablation.
     """
     hit = (index >= 0) & (index < steps)
-    value = -index.astype(np.float64) if index_weighting else np.zeros(len(index))
+    value = 0.0 - index.astype(np.float64) if index_weighting else np.zeros(len(index))
     out = np.where(hit, value, -float(steps))
     return np.where(index < 0, np.nan, out)
 

@@ -2,8 +2,9 @@
 
 Every trajectory is sampled on the ego plan's time base: sample k at ``(k + 1) * dt``
 (the authors' code pairs 0.25 s plan waypoints with 0.21 s forecasts by index; this
-module does not). Variant codes, in the order pairs are searched (first wins on ties):
-0 the forecast / plan, 1 hard stop, 2 speed-up, 3 lane change left, 4 lane change right.
+module does not). Variant codes: 0 the forecast / plan, 1 hard stop, 2 speed-up,
+3 lane change left, 4 lane change right. Pairs are searched ego variant first, object
+variant second (on equal indices the unperturbed ego plan, then the lower code wins).
 """
 
 from __future__ import annotations
@@ -43,12 +44,13 @@ def variant_codes(cfg: PerturbationConfig, perturbed: bool) -> list[int]:
 
 
 def pair_cause(object_code: int, ego_code: int) -> Cause:
-    """The cause named for a conflict between an object variant and an ego variant."""
-    if object_code != FORECAST:
-        return OBJECT_CAUSES[object_code]
-    if ego_code != FORECAST:
-        return EGO_CAUSES[ego_code]
-    return Cause.OBJECT_FORECAST
+    """The cause named for a conflict between an object variant and an ego variant.
+
+    An ego perturbation is named first (it is the ego's own defensive manoeuvre that
+    exposes the object, e.g. a follower under an ego hard stop); otherwise the object's
+    variant (``OBJECT_FORECAST`` when neither is perturbed).
+    """
+    return EGO_CAUSES[ego_code] if ego_code != FORECAST else OBJECT_CAUSES[object_code]
 
 
 def lane_change_offsets(
@@ -177,6 +179,8 @@ def earliest_conflicts(
     d_min = dist.gather(-1, k_min[..., None]).squeeze(-1)
     tau = torch.where(static, cfg.static_distance, cfg.moving_distance)[:, :, None]
     index = torch.where(d_min < tau, k_min, n_k)
-    index = torch.where(usable[:, None, None], index, n_k).reshape(n_obj, n_ov * n_ev)
+    # Ego-major order: object variants against the actual plan are searched first.
+    index = torch.where(usable[:, None, None], index, n_k).transpose(1, 2)
+    index = index.reshape(n_obj, n_ev * n_ov)
     best = torch.argmin(index, dim=1)
-    return index.gather(1, best[:, None]).squeeze(1), best // n_ev, best % n_ev
+    return index.gather(1, best[:, None]).squeeze(1), best % n_ov, best // n_ov

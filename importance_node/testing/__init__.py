@@ -1,0 +1,1 @@
+"""Reusable synthetic inputs for tests and benchmarks."""

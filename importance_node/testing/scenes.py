@@ -1,0 +1,174 @@
+"""Synthetic ticks for tests and benchmarks: named traffic scenes and random scenes.
+
+Every scene is a :class:`TickInput` with the ego at the world origin facing +x (so the
+world and ego frames coincide unless a pose is given), a flat ground at z = 0 sampled
+with LiDAR-like points, and points inside each object's box. All randomness comes from
+``numpy.random.default_rng(seed)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from importance_node.core.types import (
+    EgoState,
+    FloatArray,
+    ObjectClass,
+    Objects,
+    TickInput,
+)
+
+CAR = (4.5, 1.9, 1.5)
+PEDESTRIAN = (0.6, 0.6, 1.8)
+
+
+@dataclass(frozen=True)
+class Actor:
+    """One object of a synthetic scene (ego frame, box centre at ``z = height / 2``).
+
+    :param velocity: ground velocity [m/s] in ego axes, or None for "source gives none".
+    :param n_points: LiDAR points sampled inside its box (0: occluded).
+    """
+
+    id: str
+    x: float
+    y: float
+    yaw: float = 0.0
+    velocity: tuple[float, float] | None = (0.0, 0.0)
+    size: tuple[float, float, float] = CAR
+    cls: ObjectClass = ObjectClass.VEHICLE
+    n_points: int = 300
+
+    def box(self) -> FloatArray:
+        length, width, height = self.size
+        return np.array([self.x, self.y, 0.5 * height, length, width, height, self.yaw])
+
+
+def box_points(rng: np.random.Generator, box: FloatArray, n: int) -> FloatArray:
+    """``n`` points uniformly inside the box, ignoring its lowest 10 cm (ground)."""
+    lx = rng.uniform(-0.5, 0.5, n) * box[3]
+    ly = rng.uniform(-0.5, 0.5, n) * box[4]
+    z = box[2] - 0.5 * box[5] + rng.uniform(0.1, 1.0, n) * box[5]
+    c, s = np.cos(box[6]), np.sin(box[6])
+    return np.stack([box[0] + c * lx - s * ly, box[1] + s * lx + c * ly, z], axis=1)
+
+
+def ground_points(rng: np.random.Generator, n: int, extent: float = 60.0) -> FloatArray:
+    """``n`` ground returns denser near the ego (radius ~ uniform), z within +-3 cm."""
+    r = rng.uniform(3.0, extent, n)
+    a = rng.uniform(-np.pi, np.pi, n)
+    return np.stack([r * np.cos(a), r * np.sin(a), rng.uniform(-0.03, 0.03, n)], axis=1)
+
+
+def make_tick(
+    actors: Sequence[Actor],
+    ego_speed: float = 8.0,
+    *,
+    n_ground: int = 5000,
+    seed: int = 0,
+    stamp_ns: int = 1_000_000_000,
+    route: FloatArray | None = None,
+    yaw_rate: float = 0.0,
+) -> TickInput:
+    """A tick with the given actors, ground points and the ego at the world origin."""
+    rng = np.random.default_rng(seed)
+    clouds = [ground_points(rng, n_ground)]
+    clouds += [box_points(rng, a.box(), a.n_points) for a in actors if a.n_points]
+    points = np.concatenate(clouds, axis=0).astype(np.float32)
+    vel = [a.velocity if a.velocity is not None else (np.nan, np.nan) for a in actors]
+    objects = Objects(
+        ids=tuple(a.id for a in actors),
+        classes=np.array([int(a.cls) for a in actors], dtype=np.int64),
+        boxes=np.array([a.box() for a in actors]).reshape(-1, 7),
+        velocities=np.array(vel, dtype=np.float64).reshape(-1, 2),
+    )
+    ego = EgoState(pose=np.zeros(3), speed=ego_speed, yaw_rate=yaw_rate)
+    return TickInput(stamp_ns, points, ego, objects, route=route, seed=seed)
+
+
+def lead_vehicle_braking() -> TickInput:
+    """A slower lead car 15 m ahead in the ego lane and a far vehicle off the road."""
+    return make_tick(
+        [Actor("lead", 15.0, 0.0, velocity=(3.0, 0.0)), Actor("far", 45.0, 30.0)],
+        ego_speed=10.0,
+    )
+
+
+def parked_car_beside_route() -> TickInput:
+    """A parked car one lane to the left, 20 m ahead."""
+    return make_tick([Actor("parked", 20.0, 3.5)])
+
+
+def car_cutting_in() -> TickInput:
+    """A car in the adjacent right lane, just ahead, at the ego's speed."""
+    return make_tick([Actor("cutter", 3.0, -3.5, velocity=(8.0, 0.0))])
+
+
+def follower_close_behind() -> TickInput:
+    """A car 8 m behind the ego at the ego's speed."""
+    return make_tick([Actor("follower", -8.0, 0.0, velocity=(8.0, 0.0))])
+
+
+def crossing_vehicles() -> TickInput:
+    """Two cars crossing the ego's path from the right, one early and one late."""
+    return make_tick(
+        [
+            Actor("early", 16.0, -16.0, yaw=np.pi / 2, velocity=(0.0, 8.0)),
+            Actor("late", 32.0, -32.0, yaw=np.pi / 2, velocity=(0.0, 8.0)),
+        ]
+    )
+
+
+def pedestrians_curb_and_far() -> TickInput:
+    """A pedestrian on the curb next to the ego lane and one far away."""
+    ped = {"size": PEDESTRIAN, "cls": ObjectClass.PEDESTRIAN, "n_points": 60}
+    return make_tick(
+        [Actor("curb", 8.0, 3.0, **ped), Actor("far_ped", 45.0, 25.0, **ped)]  # type: ignore[arg-type]
+    )
+
+
+def occluded_lead() -> TickInput:
+    """A stopped car ahead in the ego lane that the LiDAR does not see."""
+    return make_tick([Actor("hidden", 12.0, 0.0, n_points=0)])
+
+
+def empty_scene() -> TickInput:
+    """No objects and no LiDAR points."""
+    return make_tick([], n_ground=0)
+
+
+def random_tick(
+    seed: int, n_objects: int = 16, n_points: int = 30000, ego_speed: float | None = None
+) -> TickInput:
+    """A random scene: cars and pedestrians within 60 m, a third near the ego lane.
+
+    Points: ``n_points`` in total, about 60 % ground and the rest inside the boxes.
+    """
+    rng = np.random.default_rng(seed)
+    actors = []
+    for i in range(n_objects):
+        near_lane = rng.random() < 0.35
+        x = rng.uniform(-20.0, 60.0)
+        y = rng.uniform(-2.0, 2.0) if near_lane else rng.uniform(-40.0, 40.0)
+        ped = rng.random() < 0.2
+        speed = rng.uniform(0.0, 2.0 if ped else 12.0) * (rng.random() < 0.7)
+        heading = rng.uniform(-np.pi, np.pi) if ped or not near_lane else rng.normal(0, 0.1)
+        vel = (speed * np.cos(heading), speed * np.sin(heading))
+        actors.append(
+            Actor(
+                id=str(1000 + i),
+                x=float(x),
+                y=float(y),
+                yaw=float(heading),
+                velocity=None if rng.random() < 0.1 else (float(vel[0]), float(vel[1])),
+                size=PEDESTRIAN if ped else CAR,
+                cls=ObjectClass.PEDESTRIAN if ped else ObjectClass.VEHICLE,
+                n_points=int(rng.integers(0, int(0.8 * n_points / max(n_objects, 1)) + 1)),
+            )
+        )
+    n_obj_pts = sum(a.n_points for a in actors)
+    speed = float(rng.uniform(0.0, 14.0)) if ego_speed is None else ego_speed
+    return make_tick(actors, ego_speed=speed, n_ground=max(n_points - n_obj_pts, 0), seed=seed + 7)
