@@ -1,0 +1,30 @@
+"""QoS profiles of the node's inputs and outputs (ros_interfaces.md §5.5)."""
+
+from __future__ import annotations
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+# BEST_EFFORT, VOLATILE, KEEP_LAST 5: matches RELIABLE (CARLA) and BEST_EFFORT (drivers).
+SENSOR = qos_profile_sensor_data
+
+# Latched inputs (the route): TRANSIENT_LOCAL to receive what was published before we joined.
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+# Outputs: RELIABLE so RViz's default (reliable) subscriptions and Foxglove connect.
+OUTPUT = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
