@@ -12,7 +12,6 @@ placed midway to the next lower score so float rounding cannot flip a decision.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -66,7 +65,7 @@ def f1_threshold(y_true: np.ndarray, score: np.ndarray) -> float:
 
 
 def calibrate(
-    paths: list[Path], base: EstimatorConfig, workers: int = 1, stream: TextIO = sys.stderr
+    paths: list[Path], base: EstimatorConfig, workers: int = 1, stream: TextIO | None = None
 ) -> Calibration:
     """Two replays of the full method: raw scores -> constants; live importance -> threshold.
 

@@ -58,7 +58,7 @@ def evaluate_offline(
     workers: int = 1,
     pictures: bool = True,
     settings: ReplaySettings | None = None,
-    stream: TextIO = sys.stderr,
+    stream: TextIO | None = None,
 ) -> Evaluation:
     """Replay every bag under ``paths`` once per variant and build the tables."""
     flat = config.to_flat()
@@ -82,9 +82,10 @@ def recording_for(bag: Path, recordings: Path, single: bool) -> Path:
 
 
 def evaluate_published(
-    paths: list[Path], recordings: Path, topic: str | None = None, stream: TextIO = sys.stderr
+    paths: list[Path], recordings: Path, topic: str | None = None, stream: TextIO | None = None
 ) -> Evaluation:
     """Score what the node published for each labelled bag (its recording)."""
+    stream = stream or sys.stderr
     bags = find_bags(paths)
     records: list[ObjectRecord] = []
     failures: list[str] = []
@@ -107,8 +108,9 @@ def evaluate_published(
     return Evaluation(build_tables(by_variant), by_variant, failures, scenes)
 
 
-def print_evaluation(evaluation: Evaluation, stream: TextIO = sys.stdout) -> None:
+def print_evaluation(evaluation: Evaluation, stream: TextIO | None = None) -> None:
     """Tables in the paper's layout, then every failure by name."""
+    stream = stream or sys.stdout
     for table in evaluation.tables:
         stream.write(format_text(table) + "\n\n")
     stream.write(f"scenes evaluated: {len(evaluation.scenes)}\n")
@@ -118,9 +120,10 @@ def print_evaluation(evaluation: Evaluation, stream: TextIO = sys.stdout) -> Non
 
 
 def draw_pictures(
-    frames: Frames, labels: dict[str, SceneLabels], out: Path, stream: TextIO = sys.stderr
+    frames: Frames, labels: dict[str, SceneLabels], out: Path, stream: TextIO | None = None
 ) -> list[Path]:
     """One bird's-eye PNG per scene and annotation frame."""
+    stream = stream or sys.stderr
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for scene, by_stamp in sorted(frames.items()):

@@ -104,10 +104,11 @@ def _progress(stream: TextIO, done: int, total: int, outcome: JobOutcome) -> Non
 def run_jobs(
     jobs: list[Job],
     workers: int = 1,
-    stream: TextIO = sys.stderr,
+    stream: TextIO | None = None,
     func: Callable[[Job], JobOutcome] = run_job,
 ) -> list[JobOutcome]:
     """Run jobs (``workers`` > 1: in worker processes), showing progress, in job order."""
+    stream = stream or sys.stderr
     outcomes: dict[int, JobOutcome] = {}
     if workers <= 1 or len(jobs) <= 1:
         for i, job in enumerate(jobs):

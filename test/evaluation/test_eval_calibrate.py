@@ -1,0 +1,41 @@
+"""importance calibrate: fitted constants, F1 threshold, a params file the node can load."""
+
+import numpy as np
+import pytest
+import yaml
+
+from importance_node.cli import main
+from importance_node.evaluation.calibrate import calibration_scenes, f1_threshold, overlap_warning
+from importance_node.evaluation.params import NODE_NAME, config_from_params, read_params
+
+
+def test_f1_threshold_is_midway_below_the_optimum():
+    # best F1 at score 0.6 (P=1, R=1); the next lower score is 0.2
+    thr = f1_threshold(np.array([1, 1, 0, 0]), np.array([0.9, 0.6, 0.2, 0.1]))
+    assert thr == pytest.approx(0.4)
+    with pytest.raises(ValueError, match="no important object"):
+        f1_threshold(np.array([0, 0]), np.array([0.9, 0.1]))
+
+
+def test_calibrate_writes_loadable_params(scene_bag, tmp_path, capsys):
+    out = tmp_path / "calibration.yaml"
+    assert main(["calibrate", str(scene_bag), "--out", str(out), "-j", "1"]) == 0
+    tree = yaml.safe_load(out.read_text())
+    params = tree[NODE_NAME]["ros__parameters"]
+    assert set(params) == {"normalization", "threshold"}
+    flat = read_params(out)
+    config = config_from_params(out)
+    # the car ahead (the only object with a removal score) sets removal_max
+    assert config.normalization.removal_max == pytest.approx(flat["normalization.removal_max"])
+    assert config.normalization.removal_max > 1.0
+    assert config.normalization.perturbation_min < config.normalization.perturbation_max
+    assert 0.0 < config.threshold <= 1.0
+    assert calibration_scenes(out) == {scene_bag.name}
+    assert "WARNING" in overlap_warning(out, [scene_bag.name])
+    assert overlap_warning(out, ["other"]) is None
+    # evaluated with the fitted file, the live row flags exactly the important objects
+    assert main(["eval", str(scene_bag), "--no-ablations", "-j", "1", "--params-file",
+                 str(out)]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    live = next(line for line in text.splitlines() if line.startswith("Ours (live"))
+    assert "1.000" in live and "WARNING: 1 evaluated scene" in text
