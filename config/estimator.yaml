@@ -1,0 +1,92 @@
+# Parameters of the importance estimator node (ros2 run importance_node estimator).
+# Mirrors every declared parameter and its default (checked by a test).
+# Units in brackets; read-only parameters are fixed at start. The estimator.* keys are
+# EstimatorConfig's dotted keys (importance_node/core/config.py), changeable at run time.
+/**:
+  ros__parameters:
+    lidar_topic: "/carla/ego_vehicle/lidar"  # sensor_msgs/PointCloud2 input (read-only)
+    odometry_topic: "/carla/ego_vehicle/odometry"  # nav_msgs/Odometry input (read-only)
+    objects_topic: "/carla/ego_vehicle/objects"  # object list input (read-only)
+    route_topic: "/carla/ego_vehicle/waypoints"  # nav_msgs/Path route; '' = none (read-only)
+    # object message family: derived_object_msgs (CARLA) or vision_msgs (read-only)
+    detections_type: "derived_object_msgs"
+    ego_frame: ""  # ego frame id; '' = the odometry's child_frame_id
+    lidar:
+      frame_id: "ego_vehicle/lidar"  # frame id of the LiDAR clouds
+      mount_xyz: [0.0, 0.0, 2.4]  # [m] LiDAR position in the ego frame
+      mount_rpy: [0.0, 0.0, 0.0]  # [rad] LiDAR roll, pitch, yaw in the ego frame
+      use_intensity: true  # pass the intensity field on to the estimator
+    sync:
+      tolerance: 0.05  # [s] max |stamp difference| of odometry/objects to a sweep
+      max_wait: 0.2  # [s] how long a sweep waits for later odometry/objects
+      time_jump_reset: 2.0  # [s] a stamp this far back resets buffers (bag loop)
+    stale_timeout: 1.0  # [s] an input silent this long is reported stale
+    require_objects: true  # skip a sweep that has no objects message in tolerance
+    publish_markers: true  # publish ~/markers
+    diagnostics_period: 1.0  # [s] period of /diagnostics
+    seed: 0  # seed of every tick
+    estimator:
+      device: "cpu"  # torch device (cpu, cuda, cuda:0)
+      threshold: 0.5  # [0..1] importance at or above which an object is important
+      planner:
+        kind: "idm"  # idm | torchscript
+        model_path: ""  # TorchScript planner file (kind torchscript)
+        steps: 20  # [waypoints] plan length
+        dt: 0.25  # [s] waypoint spacing
+        target_speed: 8.0  # [m/s]
+        keep_current_speed: true  # start from the ego's speed
+        max_speed: 30.0  # [m/s]
+        max_accel: 1.5  # [m/s^2]
+        comfort_decel: 3.0  # [m/s^2]
+        max_decel: 8.0  # [m/s^2]
+        min_gap: 1.0  # [m] IDM standstill gap
+        headway: 1.5  # [s] IDM time headway
+        exponent: 4.0  # [-] IDM acceleration exponent
+        substeps: 5  # [-] integration substeps per waypoint
+        ego_length: 4.9  # [m]
+        ego_width: 2.1  # [m]
+        corridor_margin: 0.3  # [m] lateral margin of the LiDAR corridor
+        range: 60.0  # [m] corridor length
+        ground_clearance: 0.3  # [m] points below are ground
+        max_obstacle_height: 2.5  # [m] points above are ignored
+        path_step: 1.0  # [m] reference path resolution
+        route_max_offset: 10.0  # [m] route farther away is ignored
+        route_join_distance: 3.0  # [m]
+      removal:
+        enabled: true  # removal counterfactual on/off
+        margin: 1.0  # [m] box growth for point removal
+        min_points: 1  # [points] needed for a removal score
+        norm: "frobenius"  # frobenius | squared
+        grid_cell: 4.0  # [m] point grid cell
+      perturbation:
+        enabled: true  # perturbation counterfactuals on/off
+        perturb_objects: true
+        perturb_ego: true
+        hard_stop: true
+        speed_up: true
+        lane_change: true
+        index_weighting: true
+        speed_up_factor: 1.25  # [-]
+        hard_stop_index: 1  # [waypoint index]
+        lane_width: 3.0  # [m]
+        lane_change_angle_deg: 45.0  # [deg]
+        lane_change_delay: 0.2  # [s]
+        static_distance: 1.0  # [m]
+        moving_distance: 2.5  # [m]
+        static_speed: 0.8  # [m/s]
+        min_heading_speed: 0.5  # [m/s]
+      pedestrian:
+        method: "proximity"  # proximity | counterfactual | max
+        classes: ["pedestrian", "cyclist"]  # classes scored like pedestrians
+        proximity_range: 20.0  # [m]
+      normalization:
+        removal_max: 30.0  # [m] raw removal score mapped to 1
+        perturbation_min: -20.0  # [-] raw perturbation score mapped to 0
+        perturbation_max: 0.0  # [-] raw perturbation score mapped to 1
+      history:
+        length: 5  # [ticks] kept per object id
+        max_age: 1.0  # [s] older entries are dropped
+      input:
+        max_range: 150.0  # [m] objects farther are skipped
+        max_box_size: 40.0  # [m]
+        max_speed: 80.0  # [m/s]
