@@ -23,6 +23,7 @@ from importance_node.evaluation.methods import ObjectRecord, labels_of, ours_liv
 from importance_node.evaluation.metrics import best_f1, compute_scores
 from importance_node.evaluation.params import NODE_NAME, write_params
 from importance_node.evaluation.pipeline import evaluate_offline
+from importance_node.evaluation.replay import ReplaySettings
 from importance_node.evaluation.tables import FULL
 
 SCENES_COMMENT = "calibrated on scenes:"
@@ -65,19 +66,23 @@ def f1_threshold(y_true: np.ndarray, score: np.ndarray) -> float:
 
 
 def calibrate(
-    paths: list[Path], base: EstimatorConfig, workers: int = 1, stream: TextIO | None = None
+    paths: list[Path],
+    base: EstimatorConfig,
+    workers: int = 1,
+    stream: TextIO | None = None,
+    settings: ReplaySettings | None = None,
 ) -> Calibration:
     """Two replays of the full method: raw scores -> constants; live importance -> threshold.
 
     :raises ValueError: when no scene could be replayed or nothing is labelled important.
     """
-    first = evaluate_offline(paths, base, (FULL,), workers, pictures=False, stream=stream)
+    first = evaluate_offline(paths, base, (FULL,), workers, False, settings, stream)
     records = first.records.get(FULL, [])
     if not records:
         raise ValueError("no labelled objects could be replayed; see the failures above")
     values = fit_constants(records, base)
     fitted = base.replace_flat(values)
-    second = evaluate_offline(paths, fitted, (FULL,), workers, pictures=False, stream=stream)
+    second = evaluate_offline(paths, fitted, (FULL,), workers, False, settings, stream)
     live = second.records.get(FULL, [])
     y_true, score = labels_of(live), ours_live(live)
     values["threshold"] = min(1.0, max(0.0, f1_threshold(y_true, score)))

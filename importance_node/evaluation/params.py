@@ -1,8 +1,10 @@
 """ROS 2 parameter files (``--params-file``) <-> flat :class:`EstimatorConfig` keys.
 
-The node declares every key of ``EstimatorConfig.to_flat()`` as a parameter of the same
-dotted name; a params file nests them (``normalization: {removal_max: ...}``), which ROS
-flattens back with dots. Reading accepts either form under ``<node name>`` or ``/**``.
+The node (:mod:`importance_node.ros.parameters`) declares its own parameters (topics,
+sync, LiDAR mount) and ``estimator.<key>`` for every key of ``EstimatorConfig.to_flat()``;
+a params file nests them (``estimator: {normalization: {removal_max: ...}}``), which ROS
+flattens back with dots. Reading accepts either form under ``<node name>`` or ``/**``, and
+the values are turned into settings by the node's own functions.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from typing import Any
 import yaml
 
 from importance_node.core.config import EstimatorConfig
+from importance_node.ros.parameters import ESTIMATOR_PREFIX, all_defaults, estimator_config
 
 NODE_NAME = "importance_estimator"
 
@@ -44,25 +47,33 @@ def read_params(path: Path, node: str = NODE_NAME) -> dict[str, Any]:
     return merged
 
 
-def estimator_overrides(params: dict[str, Any]) -> dict[str, Any]:
-    """The subset of ``params`` that are :class:`EstimatorConfig` keys (others are the
-    node's own, e.g. topic names)."""
-    known = EstimatorConfig().to_flat()
-    return {k: v for k, v in params.items() if k in known}
+def node_values(paths: list[Path] | None, node: str = NODE_NAME) -> dict[str, Any]:
+    """Every node parameter (:func:`~importance_node.ros.parameters.all_defaults`) with the
+    files' values applied in order, as ``--params-file`` does.
+
+    :raises ValueError: a key the node does not declare (a typo would be ignored by ROS).
+    """
+    values = all_defaults()
+    for path in paths or []:
+        given = read_params(path, node)
+        unknown = sorted(set(given) - set(values))
+        if unknown:
+            raise ValueError(f"{path}: parameters the node does not declare: {', '.join(unknown)}")
+        values.update(given)
+    return values
 
 
-def config_from_params(path: Path | None, node: str = NODE_NAME) -> EstimatorConfig:
-    """Defaults, overridden by the estimator keys of a params file when one is given."""
-    if path is None:
-        return EstimatorConfig()
-    return EstimatorConfig.from_flat(estimator_overrides(read_params(path, node)))
+def config_from_params(paths: list[Path] | None, node: str = NODE_NAME) -> EstimatorConfig:
+    """The estimator configuration the node would run with these params files."""
+    return estimator_config(node_values(paths, node))
 
 
 def write_params(path: Path, values: dict[str, Any], comment: str, node: str = NODE_NAME) -> Path:
-    """Write flat ``values`` as a nested ``--params-file`` YAML with a leading comment."""
+    """Write flat :class:`EstimatorConfig` ``values`` as the node's ``estimator.*``
+    parameters in a nested ``--params-file`` YAML with a leading comment."""
     nested: dict[str, Any] = {}
     for key, value in sorted(values.items()):
-        *parents, leaf = key.split(".")
+        *parents, leaf = (ESTIMATOR_PREFIX + key).split(".")
         level = nested
         for part in parents:
             level = level.setdefault(part, {})

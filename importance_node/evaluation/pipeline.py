@@ -62,10 +62,9 @@ def evaluate_offline(
 ) -> Evaluation:
     """Replay every bag under ``paths`` once per variant and build the tables."""
     flat = config.to_flat()
+    replay_settings = settings or ReplaySettings.from_node()
     jobs = [
-        Job(
-            bag, v, flat, keep_frames=pictures and v == FULL, settings=settings or ReplaySettings()
-        )
+        Job(bag, v, flat, keep_frames=pictures and v == FULL, settings=replay_settings)
         for bag in find_bags(paths)
         for v in variants
     ]

@@ -3,17 +3,19 @@
 The bag is read with rosbags' ``AnyReader`` (its own message definitions, falling back to
 :func:`importance_node.bagio.typestore`). Ticks are rebuilt as the node builds them: one
 per LiDAR sweep in arrival order, the odometry and object list nearest in header stamp
-within the sync tolerance (:func:`msg_adapters.sync.select_nearest`), the latest route
-received before the sweep, all turned into a ``TickInput`` by
+within the sync tolerance (:func:`msg_adapters.sync.select_nearest`), messages whose stamp
+is not newer than their topic's previous one dropped, the latest route received before the
+sweep, all turned into a ``TickInput`` by
 :func:`msg_adapters.tick.prepare_tick` and fed to ``ImportanceEstimator.step``. A sweep the
-node would drop (no odometry within tolerance, or input the adapters reject) is dropped
+node would drop (no odometry within tolerance, no objects within tolerance when
+``require_objects``, or input the adapters reject) is dropped
 here too and its reason kept in :attr:`Replay.notes`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +28,7 @@ from importance_node.core.types import ImportanceResult, InvalidInputError, Tick
 from importance_node.estimator import ImportanceEstimator
 from importance_node.evaluation.errors import BagReadError, MissingTopicError
 from importance_node.evaluation.records import FrameOutputs, ObjectOutput, as_float32
+from importance_node.ros.parameters import all_defaults, node_settings
 from msg_adapters.sync import select_nearest
 from msg_adapters.tick import TickConfig, prepare_tick
 from msg_adapters.time import header_ns
@@ -33,14 +36,27 @@ from msg_adapters.time import header_ns
 
 @dataclass(frozen=True)
 class ReplaySettings:
-    """Topics and synchronisation, mirroring the node's defaults."""
+    """Topics and synchronisation, taken from the node's parameters."""
 
-    lidar_topic: str = "/carla/ego_vehicle/lidar"
-    odometry_topic: str = "/carla/ego_vehicle/odometry"
-    objects_topic: str = "/carla/ego_vehicle/objects"
-    route_topic: str = "/carla/ego_vehicle/waypoints"
-    sync_tolerance_ns: int = 50_000_000
-    tick: TickConfig = field(default_factory=TickConfig)
+    lidar_topic: str
+    odometry_topic: str
+    objects_topic: str
+    route_topic: str
+    sync_tolerance_ns: int
+    require_objects: bool
+    tick: TickConfig
+
+    @staticmethod
+    def from_node(values: Mapping[str, Any] | None = None) -> ReplaySettings:
+        """From node parameter values (defaults when None), parsed as the node parses them.
+
+        :raises ValueError: an invalid parameter value (named).
+        """
+        s = node_settings(values if values is not None else all_defaults())
+        return ReplaySettings(
+            s.lidar_topic, s.odometry_topic, s.objects_topic, s.route_topic,
+            s.sync_tolerance_ns, s.require_objects, s.tick,
+        )  # fmt: skip
 
 
 @dataclass
@@ -86,24 +102,30 @@ class _BagTicks:
         self.odometry, self.objects = _Stream(), _Stream()
         self.clouds: list[tuple[int, Any]] = []  # (bag time, cloud)
         self.routes: list[tuple[int, Any]] = []
+        self.dropped: list[str] = []
+        wanted = {settings.lidar_topic, settings.odometry_topic, settings.objects_topic}
         for conn, t_ns, raw in reader.messages():
-            if conn.topic not in (settings.lidar_topic, settings.odometry_topic,
-                                  settings.objects_topic, settings.route_topic):  # fmt: skip
-                continue
-            msg = reader.deserialize(raw, conn.msgtype)
-            if conn.topic == settings.lidar_topic:
-                if header_ns(msg) <= stop_ns:
-                    self.clouds.append((t_ns, msg))
-            elif conn.topic == settings.route_topic:
-                self.routes.append((t_ns, msg))
-            else:
-                stream = self.odometry if conn.topic == settings.odometry_topic else self.objects
-                stream.stamps.append(header_ns(msg))
-                stream.messages.append(msg)
-        for stream in (self.odometry, self.objects):
-            order = sorted(range(len(stream.stamps)), key=stream.stamps.__getitem__)
-            stream.stamps = [stream.stamps[i] for i in order]
-            stream.messages = [stream.messages[i] for i in order]
+            if conn.topic in wanted:
+                self._add(conn.topic, t_ns, reader.deserialize(raw, conn.msgtype), stop_ns)
+            elif settings.route_topic and conn.topic == settings.route_topic:
+                self.routes.append((t_ns, reader.deserialize(raw, conn.msgtype)))
+
+    def _add(self, topic: str, t_ns: int, msg: Any, stop_ns: int) -> None:
+        """Keep a message as the node would: stamps must increase per topic (the node
+        rejects a stamp not newer than the newest it holds)."""
+        stamp = header_ns(msg)
+        if topic == self.settings.lidar_topic:
+            if self.clouds and stamp <= header_ns(self.clouds[-1][1]):
+                self.dropped.append(f"{topic} {stamp}: stamp not newer than the last sweep")
+            elif stamp <= stop_ns:
+                self.clouds.append((t_ns, msg))
+            return
+        stream = self.odometry if topic == self.settings.odometry_topic else self.objects
+        if stream.stamps and stamp <= stream.stamps[-1]:
+            self.dropped.append(f"{topic} {stamp}: stamp not newer than the last message")
+            return
+        stream.stamps.append(stamp)
+        stream.messages.append(msg)
 
     def _nearest(self, stream: _Stream, stamp_ns: int) -> Any | None:
         index = select_nearest(stream.stamps, stamp_ns, self.settings.sync_tolerance_ns)
@@ -111,6 +133,7 @@ class _BagTicks:
 
     def ticks(self, notes: list[str]) -> Iterator[TickInput]:
         """Tick inputs in arrival order; dropped sweeps noted with their reason."""
+        notes.extend(self.dropped)
         for t_ns, cloud in self.clouds:
             stamp = header_ns(cloud)
             odom = self._nearest(self.odometry, stamp)
@@ -118,6 +141,9 @@ class _BagTicks:
                 notes.append(f"sweep {stamp}: no odometry within tolerance, dropped")
                 continue
             objects = self._nearest(self.objects, stamp)
+            if objects is None and self.settings.require_objects:
+                notes.append(f"sweep {stamp}: no objects within tolerance, dropped")
+                continue
             routes = [m for t, m in self.routes if t <= t_ns]
             try:
                 prepared = prepare_tick(
@@ -144,7 +170,7 @@ def replay_bag(
     :raises BagReadError: the bag cannot be opened or decoded.
     :raises MissingTopicError: the bag lacks the LiDAR or odometry topic.
     """
-    settings = settings or ReplaySettings()
+    settings = settings or ReplaySettings.from_node()
     replay = Replay()
     try:
         with AnyReader([Path(bag)], default_typestore=typestore()) as reader:

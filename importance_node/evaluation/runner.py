@@ -34,7 +34,7 @@ class Job:
     variant: str
     config_flat: dict[str, Any]
     keep_frames: bool = False
-    settings: ReplaySettings = field(default_factory=ReplaySettings)
+    settings: ReplaySettings = field(default_factory=ReplaySettings.from_node)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,9 @@ import sys
 from pathlib import Path
 
 from importance_node.evaluation.calibrate import calibrate, describe, write_calibration
-from importance_node.evaluation.params import NODE_NAME, config_from_params
+from importance_node.evaluation.params import NODE_NAME, node_values
+from importance_node.evaluation.replay import ReplaySettings
+from importance_node.ros.parameters import estimator_config
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -28,7 +30,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--params-file",
         type=Path,
-        help="start from this node parameter YAML instead of the defaults",
+        action="append",
+        help="start from these node parameter YAMLs (repeatable, applied in order); load "
+        "the result after them",
     )
     parser.add_argument("--node-name", default=NODE_NAME, help="node name in the YAML files")
     parser.add_argument(
@@ -43,12 +47,13 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        base = config_from_params(args.params_file, args.node_name)
+        values = node_values(args.params_file, args.node_name)
+        base, settings = estimator_config(values), ReplaySettings.from_node(values)
     except (OSError, ValueError) as err:
         print(f"cannot use --params-file: {err}", file=sys.stderr)
         return 2
     try:
-        result = calibrate(args.paths, base, max(1, args.jobs))
+        result = calibrate(args.paths, base, max(1, args.jobs), settings=settings)
     except ValueError as err:
         print(f"calibration failed: {err}", file=sys.stderr)
         return 1

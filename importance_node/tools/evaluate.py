@@ -12,15 +12,17 @@ import sys
 from pathlib import Path
 
 from importance_node.evaluation.calibrate import overlap_warning
-from importance_node.evaluation.params import NODE_NAME, config_from_params
+from importance_node.evaluation.params import NODE_NAME, node_values
 from importance_node.evaluation.pipeline import (
     evaluate_offline,
     evaluate_published,
     print_evaluation,
     write_report,
 )
+from importance_node.evaluation.replay import ReplaySettings
 from importance_node.evaluation.tables import FULL
 from importance_node.evaluation.variants import VARIANTS
+from importance_node.ros.parameters import estimator_config
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -46,7 +48,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--params-file",
         type=Path,
-        help="node parameter YAML (e.g. config/calibration.yaml) to evaluate with",
+        action="append",
+        help="node parameter YAML to evaluate with (repeatable, applied in order, as for "
+        "the node; e.g. config/estimator.yaml then config/calibration.yaml)",
     )
     parser.add_argument("--node-name", default=NODE_NAME, help="node name in --params-file")
     parser.add_argument(
@@ -76,22 +80,19 @@ def run(args: argparse.Namespace) -> int:
         evaluation = evaluate_published(args.paths, args.published, args.topic)
     else:
         try:
-            config = config_from_params(args.params_file, args.node_name)
+            values = node_values(args.params_file, args.node_name)
+            config, settings = estimator_config(values), ReplaySettings.from_node(values)
         except (OSError, ValueError) as err:
             print(f"cannot use --params-file: {err}", file=sys.stderr)
             return 2
         variants = (FULL,) if args.no_ablations else VARIANTS
-        evaluation = evaluate_offline(
-            args.paths,
-            config,
-            variants,
-            args.jobs,
-            pictures=args.out is not None and not args.no_pictures,
-        )
+        pictures = args.out is not None and not args.no_pictures
+        evaluation = evaluate_offline(args.paths, config, variants, args.jobs, pictures, settings)
     print_evaluation(evaluation)
-    warning = overlap_warning(args.params_file, evaluation.scenes)
-    if warning:
-        print(warning)
+    for path in args.params_file or []:
+        warning = overlap_warning(path, evaluation.scenes)
+        if warning:
+            print(warning)
     if args.out is not None:
         print(f"report: {write_report(evaluation, args.out, args.paths).resolve()}")
     return evaluation.exit_code

@@ -22,11 +22,13 @@ def test_calibrate_writes_loadable_params(scene_bag, tmp_path, capsys):
     assert main(["calibrate", str(scene_bag), "--out", str(out), "-j", "1"]) == 0
     tree = yaml.safe_load(out.read_text())
     params = tree[NODE_NAME]["ros__parameters"]
-    assert set(params) == {"normalization", "threshold"}
+    assert set(params) == {"estimator"}
+    assert set(params["estimator"]) == {"normalization", "threshold"}
     flat = read_params(out)
-    config = config_from_params(out)
+    config = config_from_params([out])
     # the car ahead (the only object with a removal score) sets removal_max
-    assert config.normalization.removal_max == pytest.approx(flat["normalization.removal_max"])
+    removal_max = flat["estimator.normalization.removal_max"]
+    assert config.normalization.removal_max == pytest.approx(removal_max)
     assert config.normalization.removal_max > 1.0
     assert config.normalization.perturbation_min < config.normalization.perturbation_max
     assert 0.0 < config.threshold <= 1.0
@@ -39,3 +41,17 @@ def test_calibrate_writes_loadable_params(scene_bag, tmp_path, capsys):
     text = capsys.readouterr().out
     live = next(line for line in text.splitlines() if line.startswith("Ours (live"))
     assert "1.000" in live and "WARNING: 1 evaluated scene" in text
+
+
+def test_params_files_apply_in_order_and_reject_typos(tmp_path):
+    first = tmp_path / "a.yaml"
+    first.write_text("/**:\n  ros__parameters:\n    sync:\n      tolerance: 0.02\n"
+                     "    estimator:\n      threshold: 0.3\n")  # fmt: skip
+    second = tmp_path / "b.yaml"
+    second.write_text(f"{NODE_NAME}:\n  ros__parameters:\n    estimator.threshold: 0.7\n")
+    assert config_from_params([first, second]).threshold == pytest.approx(0.7)
+    assert config_from_params([first]).threshold == pytest.approx(0.3)
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("/**:\n  ros__parameters:\n    estimator:\n      treshold: 0.7\n")
+    with pytest.raises(ValueError, match=r"estimator\.treshold"):
+        config_from_params([typo])
