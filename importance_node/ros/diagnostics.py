@@ -19,6 +19,7 @@ class InputStats:
     name: str
     topic: str
     required: bool = True
+    latched: bool = False
     arrivals: collections.deque[float] = field(default_factory=collections.deque)
     received: int = 0
     rejected: int = 0
@@ -66,8 +67,9 @@ class TickStats:
     )
     notes: str = ""
 
-    def problem(self, reason: str) -> None:
-        self.skipped += 1
+    def problem(self, reason: str, sweep: bool = True) -> None:
+        """Record why nothing is published; ``sweep``: a LiDAR sweep was not ticked."""
+        self.skipped += int(sweep)
         self.last_problem = reason
         self.ok = False
 
@@ -83,7 +85,9 @@ def _summary(values: collections.deque[float]) -> str:
 def input_status(stats: InputStats, now: float, stale_s: float, prefix: str) -> DiagnosticStatus:
     silence = stats.silence(now)
     level, message = OK, "receiving"
-    if silence > stale_s:
+    if stats.latched:  # published once (e.g. the route): silence is normal
+        message = f"latched, {stats.received} received" if stats.received else "none received"
+    elif silence > stale_s:
         level = ERROR if stats.required else WARN
         message = "no message yet" if math.isinf(silence) else f"silent for {silence:.1f} s"
     elif stats.last_reason and stats.rejected:

@@ -15,6 +15,7 @@ nothing is published except a marker DELETEALL, and ``/diagnostics`` says why.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from typing import Any
@@ -76,12 +77,13 @@ class EstimatorNode(Node):
             "lidar": InputStats("lidar", s.lidar_topic),
             "odometry": InputStats("odometry", s.odometry_topic),
             "objects": InputStats("objects", s.objects_topic, required=s.require_objects),
-            "route": InputStats("route", s.route_topic or "(none)", required=False),
+            "route": InputStats("route", s.route_topic or "(none)", required=False, latched=True),
         }
         self._ticks = TickStats()
         self._cache = InputCache(s, self._stats)
         self._frame = s.tick.ego_frame or "ego_vehicle"
         self._markers_shown = False
+        self._silence_reported = False
         self._last_diagnostics = 0.0
         self._create_io()
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -127,6 +129,7 @@ class EstimatorNode(Node):
         if stamp is None:
             return
         with self._lock:
+            self._silence_reported = False
             wake = self._cache.add_cloud(msg, stamp, self._now_s())
         if wake:
             self._wake.trigger()
@@ -228,9 +231,15 @@ class EstimatorNode(Node):
             stale_s = self._settings.stale_timeout_s
         if pending is not None and now - pending.arrival_s >= self._settings.sync_max_wait_s:
             self._tick()
-        if lidar_silence > stale_s and (self._markers_shown or self._ticks.ok):
+        if lidar_silence > stale_s and not self._silence_reported:
+            self._silence_reported = True
+            what = (
+                "no lidar message yet"
+                if math.isinf(lidar_silence)
+                else (f"lidar silent for {lidar_silence:.1f} s (stale)")
+            )
             with self._lock:
-                self._ticks.problem(f"lidar silent for {lidar_silence:.1f} s (stale)")
+                self._ticks.problem(what, sweep=False)
             self._clear_markers(self.get_clock().now().nanoseconds)
         if now - self._last_diagnostics >= self._settings.diagnostics_period_s:
             self._publish_diagnostics()
