@@ -3,8 +3,10 @@
 Topics, frames and rates follow the project's bag contract (``COMMON.md``):
 ``/clock``, ``/carla/ego_vehicle/odometry`` (``map`` -> ``ego_vehicle``, twist in the
 vehicle frame, 20 Hz), ``/carla/ego_vehicle/objects`` (``map``, ego excluded, pose = the
-actor origin, i.e. a vehicle's box bottom centre, twist linear in ``map``, BOX shape with
-full sizes, 20 Hz), ``/carla/ego_vehicle/lidar`` (``ego_vehicle/lidar``, x, y, z,
+box bottom centre, twist linear in ``map``, BOX shape with full sizes, 20 Hz; a vehicle's
+CARLA origin is its bottom centre, a walker's origin is its box centre, so walkers are
+published ``height/2`` lower than the bridge would, to keep the project's bottom-centre
+contract), ``/carla/ego_vehicle/lidar`` (``ego_vehicle/lidar``, x, y, z,
 intensity float32, 10 Hz), ``/carla/ego_vehicle/detections3d`` (``ego_vehicle/lidar``,
 10 Hz) and ``/carla/ego_vehicle/waypoints`` (``map``, once, TRANSIENT_LOCAL).
 """

@@ -52,7 +52,7 @@ def test_box_centres_and_sensor_frame() -> None:
     centres = box_centres(
         np.zeros((2, 3)), np.zeros((2, 3)), np.array([1.5, 1.8]), np.array([False, True])
     )
-    np.testing.assert_allclose(centres, [[0, 0, 0.75], [0, 0, 0]])
+    np.testing.assert_allclose(centres, np.array([[0.0, 0.0, 0.75], [0.0, 0.0, 0.0]]))
     local = to_sensor(
         np.array([[0.0, 10.0, 0.0]]), np.array([0.0, 0.0, 2.4]), np.array([0.0, 0.0, math.pi / 2])
     )
