@@ -11,6 +11,7 @@ recorder and node with SIGINT. Each child's output goes to ``logs/<scene>.<role>
 from __future__ import annotations
 
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -180,6 +181,7 @@ def run_scene(
 def ros_environment(log_dir: Path) -> None:
     """A private DDS domain on this host for the demo's processes (unless one is set)."""
     if "ROS_DOMAIN_ID" not in os.environ:
-        os.environ["ROS_DOMAIN_ID"] = str(1 + (os.getpid() % 100))
+        # 1..101: clear of the default 0, so a demo never hears other runs on this host
+        os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(1, 101))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_LOG_DIR", str(log_dir))
