@@ -101,6 +101,13 @@ def _progress(stream: TextIO, done: int, total: int, outcome: JobOutcome) -> Non
     stream.flush()
 
 
+def _one_thread() -> None:
+    """Workers share the cores: one torch thread each instead of each taking them all."""
+    import torch
+
+    torch.set_num_threads(1)
+
+
 def run_jobs(
     jobs: list[Job],
     workers: int = 1,
@@ -115,7 +122,7 @@ def run_jobs(
             outcomes[i] = func(job)
             _progress(stream, i + 1, len(jobs), outcomes[i])
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_one_thread) as pool:
             futures = {pool.submit(func, job): i for i, job in enumerate(jobs)}
             for future in as_completed(futures):
                 i = futures[future]
