@@ -159,13 +159,13 @@ def _codes(cfg: PerturbationConfig, perturbed: bool) -> list[int]:
     return codes
 
 
-def _conflict(
+def _pair_indices(
     scene: Scene, j: int, plan: FloatArray, config: EstimatorConfig
-) -> tuple[int, int, int, FloatArray, FloatArray]:
-    """Earliest conflict of object j: (index or K, object code, ego code, trajectories)."""
+) -> dict[tuple[int, int], tuple[int, FloatArray, FloatArray]]:
+    """(ego code, object code) -> (conflict index or K, object and ego trajectories)."""
     pc, n_k = config.perturbation, len(plan)
     times = config.planner.dt * np.arange(1, n_k + 1, dtype=np.float64)
-    best: tuple[int, int, int, FloatArray, FloatArray] = (n_k, 0, 0, plan, plan)
+    out = {}
     for e in _codes(pc, pc.perturb_ego):
         ego = ego_trajectory(plan, scene.speed, VARIANTS[e], pc)
         for o in _codes(pc, pc.perturb_objects):
@@ -173,9 +173,27 @@ def _conflict(
             dist = [math.hypot(*(traj[k] - ego[k])) for k in range(n_k)]
             k_min = int(np.argmin(dist))
             tau = pc.static_distance if static else pc.moving_distance
-            if dist[k_min] < tau and k_min < best[0]:
-                best = (k_min, o, e, traj, ego)
-    return best
+            out[(e, o)] = (k_min if dist[k_min] < tau else n_k, traj, ego)
+    return out
+
+
+def _conflict(
+    scene: Scene, j: int, plan: FloatArray, config: EstimatorConfig
+) -> tuple[int, int, int, int, int, FloatArray, FloatArray]:
+    """Earliest conflict of object j: index (K if none), best pair codes (object, ego),
+    the codes of the pair the cause is named after, and the best pair's trajectories."""
+    pairs = _pair_indices(scene, j, plan, config)
+    n_k = len(plan)
+    (e, o), (index, traj, ego) = min(pairs.items(), key=lambda kv: kv[1][0])  # first wins
+    obj_only = min((v[0], k[1]) for k, v in pairs.items() if k[0] == 0)
+    ego_only = min((v[0], k[0]) for k, v in pairs.items() if k[1] == 0)
+    if obj_only[0] <= ego_only[0] and obj_only[0] < n_k:
+        name = (obj_only[1], 0)
+    elif ego_only[0] < n_k:
+        name = (0, ego_only[1])
+    else:
+        name = (o, e)
+    return index, o, e, name[0], name[1], traj, ego
 
 
 class ReferenceEstimator(ImportanceEstimator):
@@ -188,17 +206,20 @@ class ReferenceEstimator(ImportanceEstimator):
         raw = np.full(n_obj, np.nan)
         cf_plans = np.full((n_obj, n_k, 2), np.nan)
         index = np.full(n_obj, -1, dtype=np.int64)
-        o_code = np.zeros(n_obj, dtype=np.int64)
-        e_code = np.zeros(n_obj, dtype=np.int64)
+        o_code, e_code = np.zeros(n_obj, dtype=np.int64), np.zeros(n_obj, dtype=np.int64)
+        c_o, c_e = np.zeros(n_obj, dtype=np.int64), np.zeros(n_obj, dtype=np.int64)
         o_traj, e_traj = np.full((n_obj, n_k, 2), np.nan), np.full((n_obj, n_k, 2), np.nan)
         for j in range(n_obj):
             inside = in_box(scene.points, scene.boxes[j], cfg.removal.margin)
+            if not cfg.removal.ground_points:
+                inside &= scene.points[:, 2] > cfg.planner.ground_clearance
             if cfg.removal.enabled and inside.sum() >= cfg.removal.min_points:
                 cf_plans[j] = reference_plan(scene.points[~inside], scene, cfg)
                 sq = float(((plan - cf_plans[j]) ** 2).sum())
                 raw[j] = sq if cfg.removal.norm == "squared" else math.sqrt(sq)
             if cfg.perturbation.enabled and scene.has_velocity[j]:
-                index[j], o_code[j], e_code[j], ot, et = _conflict(scene, j, plan, cfg)
+                found = _conflict(scene, j, plan, cfg)
+                index[j], o_code[j], e_code[j], c_o[j], c_e[j], ot, et = found
                 if index[j] < n_k:
                     o_traj[j], e_traj[j] = ot, et
-        return RawScores(plan, raw, cf_plans, index, o_code, e_code, o_traj, e_traj)
+        return RawScores(plan, raw, cf_plans, index, o_code, e_code, c_o, c_e, o_traj, e_traj)

@@ -119,13 +119,21 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class RemovalConfig:
-    """Removal counterfactual: drop the points in each object's box grown by ``margin``."""
+    """Removal counterfactual: drop the points in each object's box grown by ``margin``.
+
+    ``ground_points``: whether ground returns (``z <= planner.ground_clearance``) inside
+    a grown box count as the object's points. The authors' box test (1 m margin on every
+    axis, from the actor's origin) includes them; the default here does not, because
+    then every object on a visible road would count as LiDAR-visible (an occluded car
+    would get a removal score) and the planner ignores ground returns anyway.
+    """
 
     enabled: bool = True
     margin: float = 1.0
     min_points: int = 1
+    ground_points: bool = False
     norm: str = "frobenius"
-    grid_cell: float = 4.0
+    grid_cell: float = 2.0
 
     def __post_init__(self) -> None:
         _non_negative("removal", "margin", self.margin)

@@ -110,8 +110,9 @@ def route_path(
 def box_aabb(boxes: FloatArray, margin: float) -> FloatArray:
     """(M, 4) ``[xmin, ymin, xmax, ymax]`` of the boxes grown by ``margin``."""
     c, s = np.abs(np.cos(boxes[:, 6])), np.abs(np.sin(boxes[:, 6]))
-    hx = 0.5 * (boxes[:, 3] * c + boxes[:, 4] * s) + margin
-    hy = 0.5 * (boxes[:, 3] * s + boxes[:, 4] * c) + margin
+    length, width = boxes[:, 3] + 2.0 * margin, boxes[:, 4] + 2.0 * margin
+    hx = 0.5 * (length * c + width * s)
+    hy = 0.5 * (length * s + width * c)
     return np.stack([boxes[:, 0] - hx, boxes[:, 1] - hy, boxes[:, 0] + hx, boxes[:, 1] + hy], 1)
 
 
@@ -137,46 +138,56 @@ def _expand_ranges(starts: IntArray, lengths: IntArray) -> IntArray:
     return np.arange(total, dtype=np.int64) - np.repeat(offsets - starts, lengths)
 
 
-def membership_candidates(
-    points_xy: FloatArray, aabb: FloatArray, cell: float
+def box_membership(
+    points: FloatArray, boxes: FloatArray, margin: float, cell: float
 ) -> tuple[IntArray, IntArray]:
-    """(object, point) pairs whose point lies in a grid cell touched by the object's AABB.
+    """(object, point) pairs with the point strictly inside the box grown by ``margin``.
 
-    A coarse prefilter for the exact grown-box test: points are bucketed into square
-    cells of about ``cell`` metres over the union of the AABBs (a stable sort of small
-    integer keys, i.e. a radix sort), and each object collects the points of the cells
-    its AABB overlaps, one contiguous run per grid column.
+    A grid prefilter keeps the cost proportional to the points near objects: points are
+    bucketed into square cells of about ``cell`` metres over the union of the boxes'
+    AABBs (a stable sort of small integer keys, i.e. a radix sort); each object then
+    collects the points of the cells its AABB overlaps, one contiguous run of the sorted
+    points per grid column, and the exact oriented-box test (:func:`in_box`) runs on
+    those candidate pairs as one vectorised expression.
 
-    :returns: ``(obj, pt)`` int64 arrays of equal length.
+    :param points: (N, 3) float64 ego-frame points; ``boxes``: (M, 7) box centres.
+    :returns: ``(obj, pt)`` int64 arrays of equal length (no particular order).
     """
     empty = np.zeros(0, dtype=np.int64)
-    if len(aabb) == 0 or len(points_xy) == 0:
+    if len(boxes) == 0 or len(points) == 0:
         return empty, empty
+    aabb = box_aabb(boxes, margin)
     lo, hi = aabb[:, :2].min(0), aabb[:, 2:].max(0)
-    inside = np.nonzero(
-        (points_xy[:, 0] >= lo[0])
-        & (points_xy[:, 0] <= hi[0])
-        & (points_xy[:, 1] >= lo[1])
-        & (points_xy[:, 1] <= hi[1])
-    )[0]
+    x, y = points[:, 0], points[:, 1]
+    inside = np.nonzero((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]))[0]
     if len(inside) == 0:
         return empty, empty
     # Keep the grid below 128 x 128 so cell keys fit int16 (radix sort).
     size = max(cell, float((hi - lo).max()) / 127.0)
     nx, ny = (np.floor((hi - lo) / size).astype(np.int64) + 1).tolist()
-    ij = np.floor((points_xy[inside] - lo) / size).astype(np.int64)
+    ij = np.floor((points[inside, :2] - lo) / size).astype(np.int64)
     np.clip(ij[:, 0], 0, nx - 1, out=ij[:, 0])
     np.clip(ij[:, 1], 0, ny - 1, out=ij[:, 1])
     key = (ij[:, 0] * ny + ij[:, 1]).astype(np.int16)
-    order = np.argsort(key, kind="stable")
+    order = inside[np.argsort(key, kind="stable")]
     bounds = np.concatenate([[0], np.cumsum(np.bincount(key, minlength=nx * ny))])
-    lo_ij = np.clip(np.floor((aabb[:, :2] - lo) / size).astype(np.int64), 0, [nx - 1, ny - 1])
-    hi_ij = np.clip(np.floor((aabb[:, 2:] - lo) / size).astype(np.int64), 0, [nx - 1, ny - 1])
+    top = [nx - 1, ny - 1]
+    lo_ij = np.clip(np.floor((aabb[:, :2] - lo) / size).astype(np.int64), 0, top)
+    hi_ij = np.clip(np.floor((aabb[:, 2:] - lo) / size).astype(np.int64), 0, top)
     cols = hi_ij[:, 0] - lo_ij[:, 0] + 1
-    obj_of_run = np.repeat(np.arange(len(aabb), dtype=np.int64), cols)
+    obj_of_run = np.repeat(np.arange(len(boxes), dtype=np.int64), cols)
     col = _expand_ranges(lo_ij[:, 0], cols)
     run_start = bounds[col * ny + lo_ij[obj_of_run, 1]]
-    run_end = bounds[col * ny + hi_ij[obj_of_run, 1] + 1]
-    lengths = run_end - run_start
-    sorted_pos = _expand_ranges(run_start, lengths)
-    return np.repeat(obj_of_run, lengths), inside[order[sorted_pos]]
+    lengths = bounds[col * ny + hi_ij[obj_of_run, 1] + 1] - run_start
+    pt = np.take(order, _expand_ranges(run_start, lengths))
+    obj = np.repeat(obj_of_run, lengths)
+    # Contiguous per-axis arrays and tiny per-object tables keep the gathers cheap.
+    c, s = np.cos(boxes[:, 6]).take(obj), np.sin(boxes[:, 6]).take(obj)
+    dx = points[:, 0].take(pt) - boxes[:, 0].take(obj)
+    dy = points[:, 1].take(pt) - boxes[:, 1].take(obj)
+    dz = points[:, 2].take(pt) - boxes[:, 2].take(obj)
+    half = 0.5 * boxes[:, 3:6] + margin
+    hit = np.abs(c * dx + s * dy) < half[:, 0].take(obj)
+    hit &= np.abs(-s * dx + c * dy) < half[:, 1].take(obj)
+    hit &= np.abs(dz) < half[:, 2].take(obj)
+    return obj[hit], pt[hit]

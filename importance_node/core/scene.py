@@ -47,6 +47,8 @@ class RawScores:
         perturbations were not evaluated for the object.
     :param object_code: (M,) variant code of the conflicting object trajectory.
     :param ego_code: (M,) variant code of the conflicting ego trajectory.
+    :param cause_object_code: (M,) object variant code of the pair the cause names.
+    :param cause_ego_code: (M,) ego variant code of the pair the cause names.
     :param object_traj: (M, K, 2) the conflicting object trajectory (NaN if none).
     :param ego_traj: (M, K, 2) the conflicting ego trajectory (NaN if none).
     """
@@ -57,5 +59,7 @@ class RawScores:
     conflict_index: IntArray
     object_code: IntArray
     ego_code: IntArray
+    cause_object_code: IntArray
+    cause_ego_code: IntArray
     object_traj: FloatArray
     ego_traj: FloatArray

@@ -54,6 +54,8 @@ def _check_ego(tick: TickInput) -> None:
 def _clean_points(tick: TickInput, diagnostics: list[str]) -> FloatArray:
     _check_array("points", tick.points, 2, (3, 4))
     pts = np.asarray(tick.points[:, :3], dtype=np.float64)
+    if np.isfinite(pts.sum()):  # fast path: one reduction instead of a row mask
+        return np.ascontiguousarray(pts)
     finite = np.isfinite(pts).all(axis=1)
     if not finite.all():
         diagnostics.append(f"dropped {int((~finite).sum())} non-finite LiDAR points")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 
 from importance_node.core.config import PlannerConfig
@@ -24,6 +25,49 @@ def path_length(cfg: PlannerConfig, speed: float) -> float:
     return max(cfg.range + cfg.ego_length, v_top * horizon) + 2.0 * cfg.path_step
 
 
+# Segments per chunk of the corridor search: points are tested against a chunk's AABB
+# first, then against its segments only.
+CHUNK = 8
+
+
+def _nearest_segment(
+    p: torch.Tensor, a: torch.Tensor, ab: torch.Tensor, seg_len: torch.Tensor, half: float
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """For (P, 2) points: nearest segment (lowest index on ties), its distance and t.
+
+    Exact for every point within ``half`` of the path: its nearest segment lies in a
+    chunk whose AABB grown by ``half`` holds the point.
+    """
+    n_seg, dev = a.shape[0], p.device
+    n_chunk = -(-n_seg // CHUNK)
+    pad = torch.arange(n_chunk * CHUNK, device=dev).clamp(max=n_seg - 1)
+    ca, cb = a[pad].view(n_chunk, CHUNK, 2), (a + ab)[pad].view(n_chunk, CHUNK, 2)
+    lo = torch.minimum(ca, cb).amin(1) - half
+    hi = torch.maximum(ca, cb).amax(1) + half
+    x, y = p[:, 0:1], p[:, 1:2]
+    cand = (x >= lo[None, :, 0]) & (x <= hi[None, :, 0]) & (y >= lo[None, :, 1])
+    pi, ci = torch.nonzero(cand & (y <= hi[None, :, 1]), as_tuple=True)
+    seg_ids = pad.view(n_chunk, CHUNK)[ci]
+    sa, sab, sl = a[seg_ids], ab[seg_ids], seg_len[seg_ids]
+    ap = p[pi][:, None, :] - sa
+    t = ((ap * sab).sum(-1) / (sl * sl)).clamp(0.0, 1.0)
+    d = torch.linalg.vector_norm(ap - t[..., None] * sab, dim=-1)
+    # Per pair: best segment of its chunk; per point: best pair (ties: lowest segment).
+    local = torch.argmin(d, dim=1)
+    rows = torch.arange(len(pi), device=dev)
+    d_pair, seg_pair, t_pair = d[rows, local], seg_ids[rows, local], t[rows, local]
+    n_pts = p.shape[0]
+    inf = torch.full((n_pts,), math.inf, dtype=p.dtype, device=dev)
+    d_min = inf.scatter_reduce(0, pi, d_pair, reduce="amin")
+    is_min = d_pair == d_min[pi]
+    seg = torch.full((n_pts,), n_seg, dtype=torch.int64, device=dev)
+    seg = seg.scatter_reduce(0, pi[is_min], seg_pair[is_min], reduce="amin")
+    t_pt = torch.zeros_like(inf)
+    chosen = is_min & (seg_pair == seg[pi])
+    t_pt[pi[chosen]] = t_pair[chosen]
+    return seg.clamp(max=n_seg - 1), d_min, t_pt
+
+
 def corridor_points(
     points: torch.Tensor, path: torch.Tensor, path_step: float, cfg: PlannerConfig
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -34,26 +78,19 @@ def corridor_points(
     """
     front, half = 0.5 * cfg.ego_length, 0.5 * cfg.ego_width + cfg.corridor_margin
     s_max = front + cfg.range
-    n_seg = min((math.ceil(s_max / path_step)) + 1, path.shape[0] - 1)
-    a, b = path[:n_seg], path[1 : n_seg + 1]
-    lo = torch.minimum(a, b).min(0).values - half
-    hi = torch.maximum(a, b).max(0).values + half
+    n_seg = min(math.ceil(s_max / path_step) + 1, path.shape[0] - 1)
+    a, ab = path[:n_seg], path[1 : n_seg + 1] - path[:n_seg]
+    lo = path[: n_seg + 1].amin(0) - half
+    hi = path[: n_seg + 1].amax(0) + half
     x, y, z = points[:, 0], points[:, 1], points[:, 2]
-    body = (x.abs() < front) & (y.abs() < 0.5 * cfg.ego_width)
-    keep = (z > cfg.ground_clearance) & (z < cfg.max_obstacle_height) & ~body
+    keep = (z > cfg.ground_clearance) & (z < cfg.max_obstacle_height)
     keep &= (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1])
+    keep &= ~((x.abs() < front) & (y.abs() < 0.5 * cfg.ego_width))
     idx = torch.nonzero(keep).flatten()
-    p = points[idx, :2]
-    ab = b - a
     seg_len = torch.linalg.vector_norm(ab, dim=1)
-    ap = p[:, None, :] - a[None]
-    t = ((ap * ab[None]).sum(-1) / (seg_len * seg_len)[None]).clamp(0.0, 1.0)
-    foot = a[None] + t[..., None] * ab[None]
-    dist = torch.linalg.vector_norm(p[:, None, :] - foot, dim=-1)
-    seg = torch.argmin(dist, dim=1) if len(idx) else torch.zeros_like(idx)
-    rows = torch.arange(len(idx), device=points.device)
-    s = seg.to(points.dtype) * path_step + t[rows, seg] * seg_len[seg]
-    near = (dist[rows, seg] <= half) & (s > front) & (s <= s_max)
+    seg, dist, t = _nearest_segment(points[idx, :2], a, ab, seg_len, half)
+    s = seg.to(points.dtype) * path_step + t * seg_len[seg]
+    near = (dist <= half) & (s > front) & (s <= s_max)
     tangent = ab[seg] / seg_len[seg, None]
     return idx[near], s[near], tangent[near]
 
@@ -63,6 +100,9 @@ def idm_rollout(
 ) -> torch.Tensor:
     """Distance travelled along the path at each waypoint time, IDM against a leader.
 
+    The B rows are integrated together; the arrays are tiny (B <= objects + 1), so the
+    loop runs in numpy, where an elementwise op costs about a microsecond.
+
     :param gap0: (B,) initial bumper-to-obstacle gap [m], ``inf`` for a free road.
     :param v_lead: (B,) leader speed along the path [m/s] (>= 0), constant.
     :returns: (B, K) distance [m] at times ``(k + 1) * dt``.
@@ -71,22 +111,23 @@ def idm_rollout(
     v_des = min(v_des, cfg.max_speed)
     h = cfg.dt / cfg.substeps
     sqrt_ab = 2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)
-    v = torch.full_like(gap0, speed)
-    x = torch.zeros_like(gap0)
-    lead = gap0.clone()
-    out = []
+    lead = gap0.detach().cpu().numpy().astype(np.float64)
+    vl = v_lead.detach().cpu().numpy().astype(np.float64)
+    v = np.full_like(lead, speed)
+    x = np.zeros_like(lead)
+    out = np.empty((len(lead), cfg.steps))
     for step in range(cfg.steps * cfg.substeps):
-        gap = (lead - x).clamp(min=1e-3)
-        s_star = cfg.min_gap + (v * cfg.headway + v * (v - v_lead) / sqrt_ab).clamp(min=0.0)
+        gap = np.maximum(lead - x, 1e-3)
+        s_star = cfg.min_gap + np.maximum(v * cfg.headway + v * (v - vl) / sqrt_ab, 0.0)
         acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
-        acc = acc.clamp(-cfg.max_decel, cfg.max_accel)
-        v_new = (v + acc * h).clamp(min=0.0)
+        acc = np.clip(acc, -cfg.max_decel, cfg.max_accel)
+        v_new = np.maximum(v + acc * h, 0.0)
         x = x + 0.5 * (v + v_new) * h
-        lead = lead + v_lead * h
+        lead = lead + vl * h
         v = v_new
         if (step + 1) % cfg.substeps == 0:
-            out.append(x)
-    return torch.stack(out, dim=1)
+            out[:, (step + 1) // cfg.substeps - 1] = x
+    return torch.from_numpy(out).to(gap0.device)
 
 
 def along_path(path: torch.Tensor, path_step: float, dist: torch.Tensor) -> torch.Tensor:

@@ -30,7 +30,12 @@ def removal_batch(
 
     points, boxes = as_t(scene.points), as_t(scene.boxes)
     rc = config.removal
-    obj, pt = box_membership(points, boxes, rc.margin, rc.grid_cell)
+    if rc.ground_points:
+        obj, pt = box_membership(points, boxes, rc.margin, rc.grid_cell)
+    else:
+        above = torch.nonzero(points[:, 2] > config.planner.ground_clearance).flatten()
+        obj, pt = box_membership(points[above], boxes, rc.margin, rc.grid_cell)
+        pt = above[pt]
     n_obj = boxes.shape[0]
     counts = torch.bincount(obj, minlength=n_obj)
     visible = counts >= rc.min_points if rc.enabled else torch.zeros_like(counts, dtype=torch.bool)
@@ -77,7 +82,7 @@ def score_batched(
     n_obj, n_k = scene.boxes.shape[0], plan.shape[0]
     nan_traj = torch.full((n_obj, n_k, 2), float("nan"), dtype=torch.float64)
     index = torch.full((n_obj,), -1, dtype=torch.int64)
-    o_code = e_code = torch.zeros(n_obj, dtype=torch.int64)
+    o_code = e_code = c_o = c_e = torch.zeros(n_obj, dtype=torch.int64)
     o_traj, e_traj = nan_traj, nan_traj.clone()
     if pc.enabled and n_obj:
         times = config.planner.dt * torch.arange(1, n_k + 1, dtype=torch.float64, device=device)
@@ -92,10 +97,12 @@ def score_batched(
         )
         egos = ego_variants(plan, scene.speed, e_codes, pc)
         usable = torch.as_tensor(scene.has_velocity, device=device)
-        idx, ov, ev = earliest_conflicts(objs, static, usable, egos, pc)
+        idx, ov, ev, name_o, name_e = earliest_conflicts(objs, static, usable, egos, pc)
         index = torch.where(usable, idx, -1).cpu()
         o_code = torch.as_tensor(o_codes)[ov.cpu()]
         e_code = torch.as_tensor(e_codes)[ev.cpu()]
+        c_o = torch.as_tensor(o_codes)[name_o.cpu()]
+        c_e = torch.as_tensor(e_codes)[name_e.cpu()]
         hit = (index >= 0) & (index < n_k)
         rows = torch.arange(n_obj, device=device)
         o_traj = torch.where(hit[:, None, None], objs[rows, ov].cpu(), nan_traj)
@@ -107,6 +114,8 @@ def score_batched(
         conflict_index=index.numpy(),
         object_code=np.asarray(o_code.numpy(), dtype=np.int64),
         ego_code=np.asarray(e_code.numpy(), dtype=np.int64),
+        cause_object_code=np.asarray(c_o.numpy(), dtype=np.int64),
+        cause_ego_code=np.asarray(c_e.numpy(), dtype=np.int64),
         object_traj=o_traj.numpy(),
         ego_traj=e_traj.numpy(),
     )

@@ -71,5 +71,5 @@ def combine(
         elif removal[i] >= pert[i]:
             causes.append(Cause.REMOVAL)
         else:
-            causes.append(pair_cause(int(raw.object_code[i]), int(raw.ego_code[i])))
+            causes.append(pair_cause(int(raw.cause_object_code[i]), int(raw.cause_ego_code[i])))
     return Combined(importance, removal, pert, p_raw, proximity, causes)

@@ -44,11 +44,10 @@ def variant_codes(cfg: PerturbationConfig, perturbed: bool) -> list[int]:
 
 
 def pair_cause(object_code: int, ego_code: int) -> Cause:
-    """The cause named for a conflict between an object variant and an ego variant.
+    """The cause named for a pair: its ego perturbation if any, else its object variant.
 
-    An ego perturbation is named first (it is the ego's own defensive manoeuvre that
-    exposes the object, e.g. a follower under an ego hard stop); otherwise the object's
-    variant (``OBJECT_FORECAST`` when neither is perturbed).
+    :func:`earliest_conflicts` names single-perturbation pairs where it can, so both
+    members are perturbed only when no single perturbation conflicts at all.
     """
     return EGO_CAUSES[ego_code] if ego_code != FORECAST else OBJECT_CAUSES[object_code]
 
@@ -160,16 +159,21 @@ def earliest_conflicts(
     usable: torch.Tensor,
     ego: torch.Tensor,
     cfg: PerturbationConfig,
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Earliest closest-approach conflict of every object over all variant pairs.
 
     A pair conflicts when its closest approach (same-time centre distance) is under the
     safety distance of the object variant (static or moving); its index is the argmin.
+    The score uses the earliest index over all pairs. The cause is named after the
+    earliest single perturbation (object variants against the plan, or ego variants
+    against the forecast; object first on ties), falling back to the best pair when only
+    double perturbations conflict.
 
     :param objects: (M, Vo, K, 2); ``static``: (M, Vo) bool; ``usable``: (M,) bool.
     :param ego: (Ve, K, 2).
-    :returns: (M,) int64 conflict index (K when none), (M,) object variant position and
-        (M,) ego variant position of the chosen pair.
+    :returns: (M,) int64 conflict index (K when none); (M,) object and (M,) ego
+        variant positions of the best pair; (M,) object and (M,) ego variant positions
+        of the pair the cause is named after.
     """
     n_obj, n_ov, n_k = objects.shape[0], objects.shape[1], objects.shape[2]
     n_ev = ego.shape[0]
@@ -179,8 +183,17 @@ def earliest_conflicts(
     d_min = dist.gather(-1, k_min[..., None]).squeeze(-1)
     tau = torch.where(static, cfg.static_distance, cfg.moving_distance)[:, :, None]
     index = torch.where(d_min < tau, k_min, n_k)
-    # Ego-major order: object variants against the actual plan are searched first.
+    # (M, Ve, Vo), ego-major: object variants against the actual plan come first.
     index = torch.where(usable[:, None, None], index, n_k).transpose(1, 2)
-    index = index.reshape(n_obj, n_ev * n_ov)
-    best = torch.argmin(index, dim=1)
-    return index.gather(1, best[:, None]).squeeze(1), best % n_ov, best // n_ov
+    best = torch.argmin(index.reshape(n_obj, n_ev * n_ov), dim=1)
+    first = index.reshape(n_obj, -1).gather(1, best[:, None]).squeeze(1)
+    ov, ev = best % n_ov, best // n_ov
+    o_obj, e_ego = torch.argmin(index[:, 0, :], dim=1), torch.argmin(index[:, :, 0], dim=1)
+    i_obj = index[:, 0, :].gather(1, o_obj[:, None]).squeeze(1)
+    i_ego = index[:, :, 0].gather(1, e_ego[:, None]).squeeze(1)
+    zero = torch.zeros_like(ov)
+    by_obj = (i_obj <= i_ego) & (i_obj < n_k)
+    by_ego = ~by_obj & (i_ego < n_k)
+    name_o = torch.where(by_obj, o_obj, torch.where(by_ego, zero, ov))
+    name_e = torch.where(by_obj, zero, torch.where(by_ego, e_ego, ev))
+    return first, ov, ev, name_o, name_e

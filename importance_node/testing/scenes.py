@@ -145,11 +145,14 @@ def random_tick(
 ) -> TickInput:
     """A random scene: cars and pedestrians within 60 m, a third near the ego lane.
 
-    Points: ``n_points`` in total, about 60 % ground and the rest inside the boxes.
+    Points: ``n_points`` in total, about 60 % ground and the rest inside the boxes;
+    about 15 % of the objects get no point (occluded), 10 % no velocity.
     """
     rng = np.random.default_rng(seed)
     actors = []
+    per_object = int(0.8 * n_points / max(n_objects, 1))
     for i in range(n_objects):
+        occluded = rng.random() < 0.15
         near_lane = rng.random() < 0.35
         x = rng.uniform(-20.0, 60.0)
         y = rng.uniform(-2.0, 2.0) if near_lane else rng.uniform(-40.0, 40.0)
@@ -166,7 +169,7 @@ def random_tick(
                 velocity=None if rng.random() < 0.1 else (float(vel[0]), float(vel[1])),
                 size=PEDESTRIAN if ped else CAR,
                 cls=ObjectClass.PEDESTRIAN if ped else ObjectClass.VEHICLE,
-                n_points=int(rng.integers(0, int(0.8 * n_points / max(n_objects, 1)) + 1)),
+                n_points=0 if occluded else int(rng.integers(1, per_object + 2)),
             )
         )
     n_obj_pts = sum(a.n_points for a in actors)
