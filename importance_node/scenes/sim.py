@@ -1,0 +1,187 @@
+"""A running SUMO simulation (libsumo) and snapshots of its road users as 3D boxes.
+
+Conventions: SUMO's vehicle position is the centre of the **front bumper** and its angle
+is in degrees **clockwise from north**; a snapshot converts both to the box convention of
+the bags: ``(x, y)`` the footprint centre in the world frame, ``yaw`` [rad]
+counter-clockwise from east (ROS), boxes standing on the ground (``z`` of the bottom = 0
+on flat networks).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import libsumo as ts
+import numpy as np
+
+from importance_node.scenes.demand import ACTOR_TYPES
+from importance_node.scenes.network import sumo_binary
+
+STEP_S = 0.05  # simulation step [s]; 20 Hz like the CARLA bridge's synchronous tick
+EGO_ID = "ego"
+
+
+class SceneError(RuntimeError):
+    """Scene generation cannot go on (no usable clip, simulator failure, ...)."""
+
+
+@dataclass(frozen=True)
+class ActorState:
+    """One road user at one instant, world frame.
+
+    :param sumo_id: SUMO vehicle or person id.
+    :param kind: Detection3D class id (car, truck, bus, motorcycle, bicycle, pedestrian).
+    :param x: footprint centre x [m]. :param y: footprint centre y [m].
+    :param z: bottom of the box [m]. :param yaw: heading [rad], CCW from east.
+    :param speed: [m/s] along the heading. :param length/width/height: box extents [m].
+    :param lane: SUMO lane id ('' for none). :param lane_index: index on its edge.
+    """
+
+    sumo_id: str
+    kind: str
+    x: float
+    y: float
+    z: float
+    yaw: float
+    speed: float
+    length: float
+    width: float
+    height: float
+    lane: str = ""
+    lane_index: int = -1
+
+    @property
+    def is_person(self) -> bool:
+        return self.kind == "pedestrian"
+
+    def box(self) -> np.ndarray:
+        """``[x, y, z_centre, length, width, height, yaw]`` in the world frame."""
+        zc = self.z + 0.5 * self.height
+        return np.array([self.x, self.y, zc, self.length, self.width, self.height, self.yaw])
+
+    def velocity(self) -> tuple[float, float]:
+        """World-frame ground velocity [m/s]."""
+        return self.speed * math.cos(self.yaw), self.speed * math.sin(self.yaw)
+
+
+def sumo_yaw(angle_deg: float) -> float:
+    """SUMO angle (deg, clockwise from north) -> ROS yaw (rad, CCW from east) in (-pi, pi]."""
+    yaw = math.radians(90.0 - angle_deg)
+    return math.atan2(math.sin(yaw), math.cos(yaw))
+
+
+def start(net: Path, routes: Sequence[Path], additional: Sequence[Path], seed: int) -> None:
+    """Start libsumo (closing any earlier run in this process)."""
+    close()
+    cmd = [sumo_binary("sumo"), "-n", str(net), "--step-length", str(STEP_S)]
+    if routes:
+        cmd += ["-r", ",".join(str(r) for r in routes)]
+    if additional:
+        cmd += ["-a", ",".join(str(a) for a in additional)]
+    cmd += ["--seed", str(seed), "--no-step-log", "--no-warnings", "--duration-log.disable"]
+    # Conflicts are measured by the labeller, so overlapping vehicles must not be teleported.
+    cmd += ["--collision.action", "none", "--time-to-teleport", "-1"]
+    cmd += ["--default.carfollowmodel", "IDM", "--default.speeddev", "0"]
+    # Saved states must hold the RNGs and the pedestrians; pedestrians must not dawdle.
+    cmd += ["--lanechange.duration", "2.0", "--save-state.rng", "--save-state.transportables"]
+    cmd += ["--pedestrian.striping.dawdling", "0"]
+    try:
+        ts.start(cmd)
+    except ts.TraCIException as exc:
+        raise SceneError(f"SUMO failed to start on {net}: {exc}") from exc
+
+
+def close() -> None:
+    """Close the libsumo run if one is open."""
+    with contextlib.suppress(ts.TraCIException):
+        ts.close()
+
+
+def _kind(type_id: str) -> str:
+    base = type_id.split("@", 1)[0]
+    t = ACTOR_TYPES.get(base)
+    return t.kind if t is not None else "car"
+
+
+def vehicle_state(vid: str) -> ActorState:
+    """Snapshot of one SUMO vehicle (front-bumper position converted to box centre)."""
+    x, y, z = ts.vehicle.getPosition3D(vid)
+    yaw = sumo_yaw(ts.vehicle.getAngle(vid))
+    length = ts.vehicle.getLength(vid)
+    return ActorState(
+        sumo_id=vid,
+        kind=_kind(ts.vehicle.getTypeID(vid)),
+        x=x - 0.5 * length * math.cos(yaw),
+        y=y - 0.5 * length * math.sin(yaw),
+        z=z,
+        yaw=yaw,
+        speed=ts.vehicle.getSpeed(vid),
+        length=length,
+        width=ts.vehicle.getWidth(vid),
+        height=ts.vehicle.getHeight(vid),
+        lane=ts.vehicle.getLaneID(vid),
+        lane_index=ts.vehicle.getLaneIndex(vid),
+    )
+
+
+def person_state(pid: str) -> ActorState:
+    """Snapshot of one SUMO person (position is its front, like vehicles)."""
+    x, y, z = ts.person.getPosition3D(pid)
+    yaw = sumo_yaw(ts.person.getAngle(pid))
+    length = ts.person.getLength(pid)
+    return ActorState(
+        sumo_id=pid,
+        kind="pedestrian",
+        x=x - 0.5 * length * math.cos(yaw),
+        y=y - 0.5 * length * math.sin(yaw),
+        z=z,
+        yaw=yaw,
+        speed=ts.person.getSpeed(pid),
+        length=length,
+        width=ts.person.getWidth(pid),
+        height=ts.person.getHeight(pid),
+        lane=ts.person.getLaneID(pid),
+    )
+
+
+def actor_state(sumo_id: str, is_person: bool) -> ActorState:
+    return person_state(sumo_id) if is_person else vehicle_state(sumo_id)
+
+
+def actors_near(x: float, y: float, radius: float) -> list[ActorState]:
+    """Every vehicle (except the ego) and person with its centre within ``radius`` [m]."""
+    out: list[ActorState] = []
+    for vid in ts.vehicle.getIDList():
+        if vid == EGO_ID:
+            continue
+        px, py = ts.vehicle.getPosition(vid)
+        if math.hypot(px - x, py - y) <= radius + 15.0:
+            s = vehicle_state(vid)
+            if math.hypot(s.x - x, s.y - y) <= radius:
+                out.append(s)
+    for pid in ts.person.getIDList():
+        px, py = ts.person.getPosition(pid)
+        if math.hypot(px - x, py - y) <= radius:
+            out.append(person_state(pid))
+    return out
+
+
+def ego_present() -> bool:
+    return EGO_ID in ts.vehicle.getIDList()
+
+
+def step() -> None:
+    ts.simulationStep()
+
+
+def time_s() -> float:
+    return float(ts.simulation.getTime())
+
+
+def save_state(path: Path) -> None:
+    """Save the full simulation state (with RNGs and pedestrians) to ``path``."""
+    ts.simulation.saveState(str(path))
