@@ -20,6 +20,7 @@ import threading
 import time
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from importance_msgs.msg import ObjectImportanceArray
 from nav_msgs.msg import Odometry, Path
@@ -31,7 +32,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
-from importance_node.core.types import ImportanceResult, InvalidInputError
+from importance_node.core.types import (
+    EgoState,
+    ImportanceResult,
+    InvalidInputError,
+    Objects,
+    TickInput,
+)
 from importance_node.estimator import ImportanceEstimator
 from importance_node.ros import qos
 from importance_node.ros.diagnostics import (
@@ -61,6 +68,23 @@ from msg_adapters.time import header_ns
 HOUSEKEEPING_PERIOD_S = 0.05
 
 
+def warmed_up(estimator: ImportanceEstimator) -> ImportanceEstimator:
+    """Run one synthetic tick (a car 15 m ahead) so the first real sweep is not slowed by
+    lazy initialisation (torch kernels, caches); the estimator is reset afterwards."""
+    rng = np.random.default_rng(0)
+    box = np.array([[15.0, 0.0, 0.75, 4.5, 1.9, 1.5, 0.0]])
+    inside = box[0, :3] + rng.uniform(-0.4, 0.4, (50, 3)) * box[0, 3:6]
+    tick = TickInput(
+        stamp_ns=0,
+        points=inside.astype(np.float32),
+        ego=EgoState(pose=np.zeros(3), speed=5.0),
+        objects=Objects(("warm-up",), np.array([1]), box, np.zeros((1, 2))),
+    )
+    estimator.step(tick)
+    estimator.reset()
+    return estimator
+
+
 class EstimatorNode(Node):
     """The live object-importance node (see the module docstring)."""
 
@@ -68,7 +92,7 @@ class EstimatorNode(Node):
         super().__init__(node_name, **kwargs)
         self._values = declare_all(self)
         self._settings = node_settings(self._values)
-        self._estimator = ImportanceEstimator(estimator_config(self._values))
+        self._estimator = warmed_up(ImportanceEstimator(estimator_config(self._values)))
         self._next_estimator: ImportanceEstimator | None = None
         self._lock = threading.Lock()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -96,12 +120,15 @@ class EstimatorNode(Node):
         s = self._settings
         inputs, tick = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
         objects_type = get_adapter(s.detections_type).message_class()
-        sub = self.create_subscription
-        sub(PointCloud2, s.lidar_topic, self._on_lidar, qos.SENSOR, callback_group=inputs)
-        sub(Odometry, s.odometry_topic, self._on_odometry, qos.SENSOR, callback_group=inputs)
-        sub(objects_type, s.objects_topic, self._on_objects, qos.SENSOR, callback_group=inputs)
+        subscriptions: list[tuple[Any, str, Any, Any]] = [
+            (PointCloud2, s.lidar_topic, self._on_lidar, qos.SENSOR),
+            (Odometry, s.odometry_topic, self._on_odometry, qos.SENSOR_DEEP),
+            (objects_type, s.objects_topic, self._on_objects, qos.SENSOR_DEEP),
+        ]
         if s.route_topic:
-            sub(Path, s.route_topic, self._on_route, qos.LATCHED, callback_group=inputs)
+            subscriptions.append((Path, s.route_topic, self._on_route, qos.LATCHED))
+        for msg_type, topic, callback, profile in subscriptions:
+            self.create_subscription(msg_type, topic, callback, profile, callback_group=inputs)
         self._pub_objects = self.create_publisher(ObjectImportanceArray, "~/objects", qos.OUTPUT)
         self._pub_markers = self.create_publisher(MarkerArray, "~/markers", qos.OUTPUT)
         self._pub_plan = self.create_publisher(Path, "~/ego_plan", qos.OUTPUT)
@@ -265,7 +292,7 @@ class EstimatorNode(Node):
             settings = node_settings(values)
             estimator = None
             if any(p.name.startswith(ESTIMATOR_PREFIX) for p in parameters):
-                estimator = ImportanceEstimator(estimator_config(values))
+                estimator = warmed_up(ImportanceEstimator(estimator_config(values)))
         except (ValueError, TypeError) as err:
             return SetParametersResult(successful=False, reason=str(err))
         with self._lock:

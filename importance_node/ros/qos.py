@@ -13,6 +13,15 @@ from rclpy.qos import (
 # BEST_EFFORT, VOLATILE, KEEP_LAST 5: matches RELIABLE (CARLA) and BEST_EFFORT (drivers).
 SENSOR = qos_profile_sensor_data
 
+# Same for the 20 Hz odometry/objects, but 1 s deep: a sweep's tick may need a message
+# that arrived while an earlier tick was running.
+SENSOR_DEEP = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=20,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 # Latched inputs (the route): TRANSIENT_LOCAL to receive what was published before we joined.
 LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

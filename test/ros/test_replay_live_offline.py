@@ -1,0 +1,121 @@
+"""A bag played by ``importance play`` into the running ``estimator`` gives, for every sweep,
+the scores the core computes directly from the bag's (rosbags-deserialized) messages."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from importance_msgs.msg import ObjectImportanceArray
+from rclpy.executors import SingleThreadedExecutor
+from ros_test_scene import LIDAR, read_bag, scene_messages, write_bag
+from sensor_msgs.msg import PointCloud2
+
+from importance_node.core.config import EstimatorConfig
+from importance_node.estimator import ImportanceEstimator
+from importance_node.ros import qos
+from msg_adapters.tick import TickConfig
+from msg_adapters.time import header_ns
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
+ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
+N_SWEEPS = 6
+
+
+def _command(name: str) -> list[str]:
+    exe = BIN / name
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "importance_node.cli"]
+
+
+def _offline(bag: Path) -> dict[int, list[tuple[str, float, bool, int]]]:
+    estimator = ImportanceEstimator(EstimatorConfig())
+    out = {}
+    for prepared in _ticks(bag):
+        result = estimator.step(prepared.tick)
+        out[result.stamp_ns] = [
+            (s.id, float(np.float32(s.importance)), s.important, int(s.cause))
+            for s in result.scores
+        ]
+    return out
+
+
+def _ticks(bag: Path):
+    from ros_test_scene import offline_ticks
+
+    return offline_ticks(list(read_bag(bag)), TickConfig(), tolerance_ns=50_000_000)
+
+
+def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
+    bag = tmp_path / "scene"
+    write_bag(bag, scene_messages(N_SWEEPS))
+    expected = _offline(bag)
+    assert len(expected) == N_SWEEPS
+
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    node_cmd = [
+        *(_command("estimator") if (BIN / "estimator").exists() else
+          [sys.executable, "-m", "importance_node.ros.main"]),
+        "--ros-args", "--params-file", str(ROOT / "config" / "estimator.yaml"),
+        "-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.5",
+    ]  # fmt: skip
+    node = subprocess.Popen(node_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    rclpy.init()
+    probe = rclpy.create_node("replay_probe")
+    live: dict[int, ObjectImportanceArray] = {}
+    arrivals: dict[int, float] = {}
+    done: dict[int, float] = {}
+
+    def on_objects(msg: ObjectImportanceArray) -> None:
+        live[header_ns(msg)] = msg
+        done[header_ns(msg)] = time.monotonic()
+
+    def on_cloud(msg: PointCloud2) -> None:
+        arrivals[header_ns(msg)] = time.monotonic()
+
+    probe.create_subscription(ObjectImportanceArray, "/importance_estimator/objects", on_objects,
+                              qos.OUTPUT)  # fmt: skip
+    probe.create_subscription(PointCloud2, LIDAR, on_cloud, qos.SENSOR)
+    spinner = SingleThreadedExecutor()
+    spinner.add_node(probe)
+    player = None
+    try:
+        deadline = time.monotonic() + 30
+        while probe.count_publishers("/importance_estimator/objects") == 0:
+            assert node.poll() is None, node.stdout.read().decode() if node.stdout else ""
+            assert time.monotonic() < deadline, "estimator did not come up"
+            spinner.spin_once(timeout_sec=0.1)
+        player = subprocess.Popen(
+            [*_command("importance"), "play", str(bag), "--clock", "--rate", "0.5",
+             "--wait-for-subscribers", "10", "--delay", "1.0"],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        deadline = time.monotonic() + 40
+        while len(live) < N_SWEEPS and time.monotonic() < deadline:
+            spinner.spin_once(timeout_sec=0.05)
+        assert player.wait(timeout=20) == 0, player.stdout.read().decode()
+    finally:
+        node.send_signal(signal.SIGINT)
+        code = node.wait(timeout=15)
+        log = node.stdout.read().decode() if node.stdout else ""
+        if player is not None and player.poll() is None:
+            player.kill()
+        probe.destroy_node()
+        rclpy.try_shutdown()
+    assert code == 0, log
+    assert sorted(live) == sorted(expected), log
+    for stamp, scores in expected.items():
+        msg = live[stamp]
+        got = [(o.id, float(o.importance), o.important, o.cause) for o in msg.objects]
+        assert [g[0] for g in got] == [s[0] for s in scores]
+        np.testing.assert_array_equal([g[1] for g in got], [s[1] for s in scores])
+        assert [g[2:] for g in got] == [s[2:] for s in scores]
+    latency = [1e3 * (done[s] - arrivals[s]) for s in done if s in arrivals]
+    print(f"\nLiDAR arrival -> result arrival at the probe [ms]: {np.round(latency, 1)}")
