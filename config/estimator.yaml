@@ -56,8 +56,9 @@
         enabled: true  # removal counterfactual on/off
         margin: 1.0  # [m] box growth for point removal
         min_points: 1  # [points] needed for a removal score
+        ground_points: false  # count ground returns in the grown box
         norm: "frobenius"  # frobenius | squared
-        grid_cell: 4.0  # [m] point grid cell
+        grid_cell: 2.0  # [m] point grid cell
       perturbation:
         enabled: true  # perturbation counterfactuals on/off
         perturb_objects: true

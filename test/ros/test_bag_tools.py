@@ -1,0 +1,103 @@
+"""Recorder and player: bags in rosbag2's Jazzy layout; recorded QoS drives playback QoS."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from importance_msgs.msg import ObjectImportance, ObjectImportanceArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import Reader
+
+from importance_node.bagio import typestore
+from importance_node.cli import main as cli
+from importance_node.ros import qos
+from importance_node.ros.player import publisher_qos
+from importance_node.ros.recorder import BagRecorder
+from msg_adapters.path import path_from_polyline, polyline_from_path
+from msg_adapters.time import stamp_from_ns
+
+
+def _offer(durability: QosDurability, reliability: QosReliability) -> Qos:
+    zero = QosTime(0, 0)
+    return Qos(QosHistory.KEEP_LAST, 1, reliability, durability, zero, zero,
+               QosLiveliness.AUTOMATIC, zero, False)  # fmt: skip
+
+
+def test_playback_qos_follows_recorded_offers() -> None:
+    latched = publisher_qos([_offer(QosDurability.TRANSIENT_LOCAL, QosReliability.RELIABLE)])
+    assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert latched.reliability == ReliabilityPolicy.RELIABLE
+    sensor = publisher_qos([_offer(QosDurability.VOLATILE, QosReliability.BEST_EFFORT)])
+    assert sensor.reliability == ReliabilityPolicy.BEST_EFFORT
+    assert sensor.durability == DurabilityPolicy.VOLATILE and sensor.depth == 10
+    default = publisher_qos([])
+    assert default.reliability == ReliabilityPolicy.RELIABLE
+    assert default.durability == DurabilityPolicy.VOLATILE
+
+
+def test_cli_refuses_bad_paths(tmp_path: Path) -> None:
+    assert cli(["play", str(tmp_path / "missing")]) == 2
+    (tmp_path / "exists").mkdir()
+    assert cli(["record", str(tmp_path / "exists"), "--topics", "/x"]) == 2
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(30)
+def test_recorder_writes_a_rosbag2_mcap_bag(tmp_path: Path) -> None:
+    out = tmp_path / "recorded"
+    rclpy.init()
+    try:
+        talker, listener = rclpy.create_node("talker"), rclpy.create_node("recorder")
+        route = talker.create_publisher(type(path_from_polyline([], "map", 0)), "/route",
+                                        qos.LATCHED)  # fmt: skip
+        objects = talker.create_publisher(ObjectImportanceArray, "/objects", qos.OUTPUT)
+        xy = np.array([[0.0, 0.0], [5.0, 1.0], [9.0, 3.0]])
+        route.publish(path_from_polyline(xy, "map", 1))  # before the recorder exists
+        recorder = BagRecorder(listener, out, ["/route", "/objects"])
+        executor = SingleThreadedExecutor()
+        executor.add_node(listener)
+        end = time.monotonic() + 10
+        while recorder.discover() and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        for k in range(5):
+            msg = ObjectImportanceArray(threshold=0.5)
+            msg.header.stamp = stamp_from_ns(k)
+            msg.objects = [ObjectImportance(id=str(k), importance=0.1 * k)]
+            objects.publish(msg)
+            executor.spin_once(timeout_sec=0.05)
+        while sum(recorder.counts.values()) < 6 and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        recorder.close()
+        talker.destroy_node()
+        listener.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    assert recorder.counts == {"/route": 1, "/objects": 5}
+    meta = (out / "metadata.yaml").read_text()
+    assert "version: 9" in meta and "storage_identifier: mcap" in meta
+    store = typestore()
+    with Reader(out) as reader:
+        conns = {c.topic: c for c in reader.connections}
+        assert conns["/objects"].msgtype == "importance_msgs/msg/ObjectImportanceArray"
+        offers = conns["/route"].ext.offered_qos_profiles
+        assert offers[0].durability == QosDurability.TRANSIENT_LOCAL
+        decoded = [
+            (c.topic, store.deserialize_cdr(raw, c.msgtype)) for c, _, raw in reader.messages()
+        ]
+    ids = [m.objects[0].id for t, m in decoded if t == "/objects"]
+    assert ids == ["0", "1", "2", "3", "4"]
+    route_msg = next(m for t, m in decoded if t == "/route")
+    np.testing.assert_allclose(polyline_from_path(route_msg), xy)

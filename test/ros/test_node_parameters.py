@@ -1,0 +1,99 @@
+"""Node parameters: the YAML mirrors every declared default; values are validated."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from rcl_interfaces.msg import ParameterType
+
+from importance_node.core.config import EstimatorConfig
+from importance_node.ros.parameters import (
+    ESTIMATOR_PREFIX,
+    NODE_PARAMETERS,
+    all_defaults,
+    declare_all,
+    estimator_config,
+    node_settings,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _flatten(tree: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
+def test_yaml_mirrors_every_parameter_and_default() -> None:
+    text = (ROOT / "config" / "estimator.yaml").read_text()
+    params = _flatten(yaml.safe_load(text)["/**"]["ros__parameters"])
+    defaults = all_defaults()
+    assert sorted(params) == sorted(defaults)
+    for name, value in defaults.items():
+        assert params[name] == value and type(params[name]) is type(value), name
+    estimator_keys = {k for k in defaults if k.startswith(ESTIMATOR_PREFIX)}
+    assert {ESTIMATOR_PREFIX + k for k in EstimatorConfig().to_flat()} == estimator_keys
+
+
+def test_yaml_comments_give_units_for_node_parameters() -> None:
+    lines = (ROOT / "config" / "estimator.yaml").read_text().splitlines()
+    for name in ("tolerance", "max_wait", "stale_timeout", "mount_xyz", "mount_rpy"):
+        line = next(ln for ln in lines if ln.strip().startswith(f"{name}:"))
+        assert "# [" in line, line
+
+
+def test_defaults_build_valid_settings() -> None:
+    settings = node_settings(all_defaults())
+    assert settings.sync_tolerance_ns == 50_000_000
+    assert settings.tick.lidar_frame == "ego_vehicle/lidar"
+    assert settings.tick.lidar_mount.translation.tolist() == [0.0, 0.0, 2.4]
+    assert estimator_config(all_defaults()) == EstimatorConfig()
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "reason"),
+    [
+        ("sync.tolerance", 0.0, "sync.tolerance must be a finite number > 0"),
+        ("stale_timeout", float("nan"), "stale_timeout must be"),
+        ("detections_type", "autoware", "detections_type must be one of"),
+        ("lidar.mount_xyz", [0.0, 1.0], "lidar.mount_xyz must have 3 numbers"),
+        ("lidar.frame_id", "", "lidar.frame_id must not be empty"),
+    ],
+)
+def test_invalid_node_settings_are_rejected_with_reason(name, value, reason) -> None:
+    with pytest.raises(ValueError, match=reason):
+        node_settings({**all_defaults(), name: value})
+
+
+def test_invalid_estimator_value_is_rejected() -> None:
+    with pytest.raises(ValueError, match=r"removal\.margin"):
+        estimator_config({**all_defaults(), "estimator.removal.margin": -1.0})
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(30)
+def test_declared_parameters_have_types_and_descriptions() -> None:
+    rclpy.init()
+    try:
+        node = rclpy.create_node("param_probe")
+        values = declare_all(node)
+        assert values == all_defaults()
+        lidar = node.describe_parameter("lidar_topic")
+        assert lidar.read_only and lidar.type == ParameterType.PARAMETER_STRING
+        tolerance = node.describe_parameter("sync.tolerance")
+        assert "[s]" in tolerance.description and not tolerance.read_only
+        assert tolerance.type == ParameterType.PARAMETER_DOUBLE
+        classes = node.describe_parameter("estimator.pedestrian.classes")
+        assert classes.type == ParameterType.PARAMETER_STRING_ARRAY
+        assert set(NODE_PARAMETERS) < set(node._parameters)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
