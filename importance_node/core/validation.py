@@ -90,20 +90,32 @@ def _check_objects(tick: TickInput) -> None:
             raise InvalidInputError(f"objects.{name} has {len(arr)} rows for {n} ids")
 
 
-def _box_reason(box: FloatArray, oid: str, dup: bool, cfg: InputConfig) -> str | None:
-    if not isinstance(oid, str) or not oid:
-        return "empty or non-string id"
-    if dup:
-        return f"duplicate id {oid!r} in this tick"
-    if not np.all(np.isfinite(box)):
-        return "box is not finite"
-    if np.any(box[3:6] <= 0.0):
-        return f"box has a non-positive size {box[3:6].tolist()}"
-    if np.any(box[3:6] > cfg.max_box_size):
-        return f"box size {box[3:6].tolist()} exceeds input.max_box_size"
-    if np.hypot(box[0], box[1]) > cfg.max_range:
-        return f"box centre beyond input.max_range ({cfg.max_range} m)"
-    return None
+def _box_reasons(boxes: FloatArray, ids: tuple[str, ...], cfg: InputConfig) -> list[str | None]:
+    """Per object, why it cannot be scored (None if it can); vectorised checks."""
+    counts = Counter(ids)
+    with np.errstate(invalid="ignore"):
+        size = boxes[:, 3:6]
+        finite = np.isfinite(boxes).all(axis=1).tolist()
+        non_positive = (size <= 0.0).any(axis=1).tolist()
+        too_big = (size > cfg.max_box_size).any(axis=1).tolist()
+        too_far = (np.hypot(boxes[:, 0], boxes[:, 1]) > cfg.max_range).tolist()
+    reasons: list[str | None] = []
+    for i, oid in enumerate(ids):
+        if not isinstance(oid, str) or not oid:
+            reasons.append("empty or non-string id")
+        elif counts[oid] > 1:
+            reasons.append(f"duplicate id {oid!r} in this tick")
+        elif not finite[i]:
+            reasons.append("box is not finite")
+        elif non_positive[i]:
+            reasons.append(f"box has a non-positive size {size[i].tolist()}")
+        elif too_big[i]:
+            reasons.append(f"box size {size[i].tolist()} exceeds input.max_box_size")
+        elif too_far[i]:
+            reasons.append(f"box centre beyond input.max_range ({cfg.max_range} m)")
+        else:
+            reasons.append(None)
+    return reasons
 
 
 def clean_tick(tick: TickInput, cfg: InputConfig) -> CleanTick:
@@ -116,8 +128,7 @@ def clean_tick(tick: TickInput, cfg: InputConfig) -> CleanTick:
     obj = tick.objects
     boxes = np.asarray(obj.boxes, dtype=np.float64)
     vel = np.array(obj.velocities, dtype=np.float64)
-    counts = Counter(obj.ids)
-    skipped = [_box_reason(boxes[i], oid, counts[oid] > 1, cfg) for i, oid in enumerate(obj.ids)]
+    skipped = _box_reasons(boxes, obj.ids, cfg)
     bad_vel = ~np.isnan(vel).any(1) & (
         ~np.isfinite(vel).all(1) | (np.hypot(vel[:, 0], vel[:, 1]) > cfg.max_speed)
     )
@@ -125,11 +136,12 @@ def clean_tick(tick: TickInput, cfg: InputConfig) -> CleanTick:
         diagnostics.append(f"{int(bad_vel.sum())} implausible velocities treated as unknown")
         vel[bad_vel] = np.nan
     vel[np.isnan(vel).any(1)] = np.nan
+    known = {int(c) for c in ObjectClass}
     classes = []
     for value in obj.classes.tolist():
-        try:
-            classes.append(ObjectClass(int(value)))
-        except ValueError:
+        if value in known:
+            classes.append(ObjectClass(value))
+        else:
             diagnostics.append(f"unknown object class {value}: treated as UNKNOWN")
             classes.append(ObjectClass.UNKNOWN)
     n_skip = sum(r is not None for r in skipped)

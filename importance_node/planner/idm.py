@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 import torch
 
 from importance_node.core.config import PlannerConfig
@@ -82,11 +83,15 @@ def corridor_points(
     a, ab = path[:n_seg], path[1 : n_seg + 1] - path[:n_seg]
     lo = path[: n_seg + 1].amin(0) - half
     hi = path[: n_seg + 1].amax(0) + half
-    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    # Most selective test first (lateral band), the rest on the survivors only.
+    y = points[:, 1]
+    idx = torch.nonzero((y >= lo[1]) & (y <= hi[1])).flatten()
+    p = points[idx]
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
     keep = (z > cfg.ground_clearance) & (z < cfg.max_obstacle_height)
-    keep &= (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1])
+    keep &= (x >= lo[0]) & (x <= hi[0])
     keep &= ~((x.abs() < front) & (y.abs() < 0.5 * cfg.ego_width))
-    idx = torch.nonzero(keep).flatten()
+    idx = idx[keep]
     seg_len = torch.linalg.vector_norm(ab, dim=1)
     seg, dist, t = _nearest_segment(points[idx, :2], a, ab, seg_len, half)
     s = seg.to(points.dtype) * path_step + t * seg_len[seg]
@@ -95,24 +100,37 @@ def corridor_points(
     return idx[near], s[near], tangent[near]
 
 
-def idm_rollout(
-    gap0: torch.Tensor, v_lead: torch.Tensor, speed: float, cfg: PlannerConfig
-) -> torch.Tensor:
-    """Distance travelled along the path at each waypoint time, IDM against a leader.
-
-    The B rows are integrated together; the arrays are tiny (B <= objects + 1), so the
-    loop runs in numpy, where an elementwise op costs about a microsecond.
-
-    :param gap0: (B,) initial bumper-to-obstacle gap [m], ``inf`` for a free road.
-    :param v_lead: (B,) leader speed along the path [m/s] (>= 0), constant.
-    :returns: (B, K) distance [m] at times ``(k + 1) * dt``.
-    """
-    v_des = max(cfg.target_speed, speed) if cfg.keep_current_speed else cfg.target_speed
-    v_des = min(v_des, cfg.max_speed)
+def _idm_scalar(
+    gap0: float, v_lead: float, speed: float, v_des: float, cfg: PlannerConfig
+) -> list[float]:
+    """One IDM row in Python floats (cheaper than array ops for a handful of rows)."""
     h = cfg.dt / cfg.substeps
     sqrt_ab = 2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)
-    lead = gap0.detach().cpu().numpy().astype(np.float64)
-    vl = v_lead.detach().cpu().numpy().astype(np.float64)
+    v, x, lead, out = speed, 0.0, gap0, []
+    for step in range(cfg.steps * cfg.substeps):
+        gap = max(lead - x, 1e-3)
+        s_star = cfg.min_gap + max(v * cfg.headway + v * (v - v_lead) / sqrt_ab, 0.0)
+        acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
+        acc = min(max(acc, -cfg.max_decel), cfg.max_accel)
+        v_new = max(v + acc * h, 0.0)
+        x = x + 0.5 * (v + v_new) * h
+        lead = lead + v_lead * h
+        v = v_new
+        if (step + 1) % cfg.substeps == 0:
+            out.append(x)
+    return out
+
+
+def _idm_arrays(
+    lead: npt.NDArray[np.float64],
+    vl: npt.NDArray[np.float64],
+    speed: float,
+    v_des: float,
+    cfg: PlannerConfig,
+) -> npt.NDArray[np.float64]:
+    """All rows at once in numpy; the same operations as :func:`_idm_scalar`."""
+    h = cfg.dt / cfg.substeps
+    sqrt_ab = 2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)
     v = np.full_like(lead, speed)
     x = np.zeros_like(lead)
     out = np.empty((len(lead), cfg.steps))
@@ -120,14 +138,42 @@ def idm_rollout(
         gap = np.maximum(lead - x, 1e-3)
         s_star = cfg.min_gap + np.maximum(v * cfg.headway + v * (v - vl) / sqrt_ab, 0.0)
         acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
-        acc = np.clip(acc, -cfg.max_decel, cfg.max_accel)
+        acc = np.minimum(np.maximum(acc, -cfg.max_decel), cfg.max_accel)
         v_new = np.maximum(v + acc * h, 0.0)
         x = x + 0.5 * (v + v_new) * h
         lead = lead + vl * h
         v = v_new
         if (step + 1) % cfg.substeps == 0:
             out[:, (step + 1) // cfg.substeps - 1] = x
-    return torch.from_numpy(out).to(gap0.device)
+    return out
+
+
+# Up to this many distinct leaders the rollout runs on Python floats.
+SCALAR_ROWS = 8
+
+
+def idm_rollout(
+    gap0: torch.Tensor, v_lead: torch.Tensor, speed: float, cfg: PlannerConfig
+) -> torch.Tensor:
+    """Distance travelled along the path at each waypoint time, IDM against a leader.
+
+    Rows that share a leader (gap and speed) share a rollout: most removals do not
+    change the leader, so a batch of B rows usually needs a handful of rollouts, which
+    run on Python floats; many distinct leaders run as numpy arrays instead.
+
+    :param gap0: (B,) initial bumper-to-obstacle gap [m], ``inf`` for a free road.
+    :param v_lead: (B,) leader speed along the path [m/s] (>= 0), constant.
+    :returns: (B, K) distance [m] at times ``(k + 1) * dt``.
+    """
+    v_des = max(cfg.target_speed, speed) if cfg.keep_current_speed else cfg.target_speed
+    v_des = min(v_des, cfg.max_speed)
+    rows = np.stack([gap0.detach().cpu().numpy(), v_lead.detach().cpu().numpy()], axis=1)
+    unique, inverse = np.unique(rows.astype(np.float64), axis=0, return_inverse=True)
+    if len(unique) <= SCALAR_ROWS:
+        dist = np.array([_idm_scalar(g, vl, speed, v_des, cfg) for g, vl in unique.tolist()])
+    else:
+        dist = _idm_arrays(unique[:, 0], unique[:, 1], speed, v_des, cfg)
+    return torch.from_numpy(dist[inverse.reshape(-1)]).to(gap0.device)
 
 
 def along_path(path: torch.Tensor, path_step: float, dist: torch.Tensor) -> torch.Tensor:

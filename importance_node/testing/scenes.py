@@ -140,38 +140,61 @@ def empty_scene() -> TickInput:
     return make_tick([], n_ground=0)
 
 
+def clutter_points(rng: np.random.Generator, n: int, extent: float = 60.0) -> FloatArray:
+    """``n`` non-ground returns beside the road (walls, vegetation): |y| in [9, 40] m."""
+    x = rng.uniform(-extent, extent, n)
+    y = rng.uniform(9.0, 40.0, n) * rng.choice([-1.0, 1.0], n)
+    return np.stack([x, y, rng.uniform(0.3, 4.0, n)], axis=1)
+
+
+def _random_actor(rng: np.random.Generator, i: int, per_object: int) -> Actor:
+    """A car in one of five lanes (y = 0, +-3.5, +-7) or a pedestrian on a sidewalk."""
+    ped = rng.random() < 0.2
+    if ped:
+        x, y = rng.uniform(-20.0, 60.0), rng.choice([-1.0, 1.0]) * rng.uniform(8.0, 12.0)
+        heading, speed = rng.uniform(-np.pi, np.pi), rng.uniform(0.0, 2.0)
+    else:
+        lane = float(rng.integers(-2, 3)) * 3.5
+        x, y = rng.uniform(-30.0, 70.0), lane + rng.normal(0.0, 0.3)
+        heading = rng.normal(0.0, 0.1) + (np.pi if lane > 0 and rng.random() < 0.5 else 0.0)
+        speed = rng.uniform(0.0, 12.0) * (rng.random() < 0.7)
+    dist = max(np.hypot(x, y), 5.0)
+    n_pts = 0 if rng.random() < 0.15 else int(rng.integers(1, 2 * per_object * 15.0 / dist + 2))
+    vel = (float(speed * np.cos(heading)), float(speed * np.sin(heading)))
+    return Actor(
+        id=str(1000 + i),
+        x=float(x),
+        y=float(y),
+        yaw=float(heading),
+        velocity=None if rng.random() < 0.1 else vel,
+        size=PEDESTRIAN if ped else CAR,
+        cls=ObjectClass.PEDESTRIAN if ped else ObjectClass.VEHICLE,
+        n_points=n_pts,
+    )
+
+
 def random_tick(
     seed: int, n_objects: int = 16, n_points: int = 30000, ego_speed: float | None = None
 ) -> TickInput:
-    """A random scene: cars and pedestrians within 60 m, a third near the ego lane.
+    """A random multi-lane road scene with ``n_objects`` objects and about ``n_points``.
 
-    Points: ``n_points`` in total, about 60 % ground and the rest inside the boxes;
-    about 15 % of the objects get no point (occluded), 10 % no velocity.
+    Cars in five lanes between 30 m behind and 70 m ahead, pedestrians on the sidewalks;
+    about 15 % of the objects get no point (occluded) and 10 % no velocity. Points:
+    about 20 % inside the boxes (more for near objects), 25 % clutter beside the road,
+    the rest ground.
     """
     rng = np.random.default_rng(seed)
-    actors = []
-    per_object = int(0.8 * n_points / max(n_objects, 1))
-    for i in range(n_objects):
-        occluded = rng.random() < 0.15
-        near_lane = rng.random() < 0.35
-        x = rng.uniform(-20.0, 60.0)
-        y = rng.uniform(-2.0, 2.0) if near_lane else rng.uniform(-40.0, 40.0)
-        ped = rng.random() < 0.2
-        speed = rng.uniform(0.0, 2.0 if ped else 12.0) * (rng.random() < 0.7)
-        heading = rng.uniform(-np.pi, np.pi) if ped or not near_lane else rng.normal(0, 0.1)
-        vel = (speed * np.cos(heading), speed * np.sin(heading))
-        actors.append(
-            Actor(
-                id=str(1000 + i),
-                x=float(x),
-                y=float(y),
-                yaw=float(heading),
-                velocity=None if rng.random() < 0.1 else (float(vel[0]), float(vel[1])),
-                size=PEDESTRIAN if ped else CAR,
-                cls=ObjectClass.PEDESTRIAN if ped else ObjectClass.VEHICLE,
-                n_points=0 if occluded else int(rng.integers(1, per_object + 2)),
-            )
-        )
+    per_object = int(0.2 * n_points / max(n_objects, 1))
+    actors = [_random_actor(rng, i, per_object) for i in range(n_objects)]
     n_obj_pts = sum(a.n_points for a in actors)
+    n_clutter = int(0.25 * n_points)
     speed = float(rng.uniform(0.0, 14.0)) if ego_speed is None else ego_speed
-    return make_tick(actors, ego_speed=speed, n_ground=max(n_points - n_obj_pts, 0), seed=seed + 7)
+    tick = make_tick(
+        actors,
+        ego_speed=speed,
+        n_ground=max(n_points - n_obj_pts - n_clutter, 0),
+        seed=seed + 7,
+    )
+    clutter = clutter_points(np.random.default_rng(seed + 11), n_clutter).astype(np.float32)
+    points = np.concatenate([tick.points, clutter], axis=0)
+    return TickInput(tick.stamp_ns, points, tick.ego, tick.objects, seed=seed)
