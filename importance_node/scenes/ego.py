@@ -75,7 +75,7 @@ def _pedestrian_ahead(x: float, y: float, yaw: float) -> bool:
     return False
 
 
-def add_ego(rng: np.random.Generator, min_length: float = 500.0) -> list[str]:
+def add_ego(rng: np.random.Generator, min_length: float = 450.0) -> list[str]:
     """Insert the ego on a random long route with at least one turn; returns its edges.
 
     :raises SceneError: when the network has no such route.
@@ -94,7 +94,7 @@ def add_ego(rng: np.random.Generator, min_length: float = 500.0) -> list[str]:
             ts.vehicle.add(EGO_ID, "ego_route", typeID="ego", departLane="best", departSpeed="0")
             ts.vehicle.setColor(EGO_ID, (255, 0, 0, 255))
             return list(route.edges)
-    raise SceneError("the network has no car route long enough for the ego (>= 500 m)")
+    raise SceneError(f"the network has no car route long enough for the ego (>= {min_length:g} m)")
 
 
 def _allows_cars(edge: str) -> bool:

@@ -11,6 +11,7 @@ and the bag and labels file are written atomically.
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -64,6 +65,7 @@ class SceneSettings:
     max_cf_objects: int = 12
     min_hits: int = 5
     min_clip_gap_s: float = 8.0
+    ego_route_min_m: float = 450.0
 
     def __post_init__(self) -> None:
         if self.record_s < 1.5:
@@ -95,7 +97,7 @@ def _start(ep: Episode, settings: SceneSettings) -> None:
     sim.start(ep.net, ep.routes, ep.additional, ep.seed)
     for _ in range(_steps(settings.warmup_s)):
         sim.step()
-    ego_mod.add_ego(np.random.default_rng(ep.seed))
+    ego_mod.add_ego(np.random.default_rng(ep.seed), settings.ego_route_min_m)
     for _ in range(_steps(60.0)):
         sim.step()
         if sim.ego_present():
@@ -256,6 +258,9 @@ def generate_scenes(
                         seed,
                         work,
                     )
+                    if rec is None:  # nobody near the ego: nothing to label
+                        counts[maneuver] -= 1
+                        continue
                     records.append(rec)
                     write_text_atomic(out_dir / "index.csv", index_csv(records))
                     log(
@@ -299,18 +304,19 @@ def _make_scene(
     annotators: Sequence[Annotator],
     seed: int,
     work: Path,
-) -> SceneRecord:
+) -> SceneRecord | None:
+    """Record, label and write one clip; None when no object is within the label radius."""
     name = f"scene_{seed}_{n:03d}"
     state = work / f"{name}.state.xml"
     frames = _clip_frames(ep, k, settings, state)
     last = frames[-1]
     marks = label_frame(state, last.ego, last.actors, settings, annotators)
+    if not marks:
+        return None
     rows, _ = _write_scene(name, out, ep, k, frames, marks, model, settings, len(annotators), seed)
     try:
         write_text_atomic(out / f"{name}.labels.csv", labels_csv(rows))
     except BaseException:
-        import shutil
-
         shutil.rmtree(out / name, ignore_errors=True)
         raise
     n_ann = len(annotators)

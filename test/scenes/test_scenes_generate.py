@@ -1,0 +1,200 @@
+"""End-to-end scene generation with small settings: bags, labels, index, errors."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from importance_node.bagio import typestore
+from importance_node.cli import main
+from importance_node.scenes import recording
+from importance_node.scenes.demand import DemandOptions
+from importance_node.scenes.generate import SceneSettings, generate_scenes
+from importance_node.scenes.index import LABEL_HEADER, read_index, read_labels
+from importance_node.scenes.lidar import LidarConfig
+from importance_node.scenes.network import NetworkError, NetworkOptions
+from importance_node.scenes.sim import SceneError
+
+NETWORK = NetworkOptions(kind="grid", size=3, spacing=100.0, lanes=2)
+DEMAND = DemandOptions(
+    end=200.0,
+    cars=500.0,
+    trucks=10.0,
+    buses=0.0,
+    motorcycles=10.0,
+    bicycles=10.0,
+    pedestrians=120.0,
+)
+LIDAR = LidarConfig(channels=16, azimuth_steps=256)
+SETTINGS = SceneSettings(
+    warmup_s=20.0,
+    episode_s=45.0,
+    record_s=1.5,
+    horizon_s=4.0,
+    clips_per_episode=1,
+    max_episodes=4,
+    max_cf_objects=3,
+    label_radius=40.0,
+    ego_route_min_m=250.0,
+)
+TOPICS = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/carla/ego_vehicle/lidar": "sensor_msgs/msg/PointCloud2",
+    "/carla/ego_vehicle/odometry": "nav_msgs/msg/Odometry",
+    "/carla/ego_vehicle/objects": "derived_object_msgs/msg/ObjectArray",
+    "/carla/ego_vehicle/detections3d": "vision_msgs/msg/Detection3DArray",
+    "/carla/ego_vehicle/waypoints": "nav_msgs/msg/Path",
+}
+
+
+def _generate(out: Path, seed: int = 5):
+    return generate_scenes(out, seed, 1, NETWORK, DEMAND, LIDAR, SETTINGS, log=lambda _: None)
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    a = tmp_path_factory.mktemp("a")
+    b = tmp_path_factory.mktemp("b")
+    return (a, _generate(a)), (b, _generate(b))
+
+
+def _messages(bag: Path):
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        return [(c.topic, c.msgtype, t, bytes(raw)) for c, t, raw in reader.messages()]
+
+
+def test_same_seed_identical_messages_and_labels(scenes):
+    (a, rec_a), (b, rec_b) = scenes
+    assert rec_a == rec_b and len(rec_a) == 1
+    name = rec_a[0].scene
+    assert _messages(a / name) == _messages(b / name)
+    assert (a / f"{name}.labels.csv").read_text() == (b / f"{name}.labels.csv").read_text()
+    assert (a / "index.csv").read_text() == (b / "index.csv").read_text()
+
+
+def test_bag_topics_frames_and_rates(scenes):
+    (out, records), _ = scenes
+    rec = records[0]
+    with AnyReader([out / rec.scene], default_typestore=typestore()) as reader:
+        assert {c.topic: c.msgtype for c in reader.connections} == TOPICS
+        msgs = [
+            (c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()
+        ]
+    by_topic: dict[str, list] = {}
+    for topic, t, m in msgs:
+        by_topic.setdefault(topic, []).append((t, m))
+    lidar = by_topic["/carla/ego_vehicle/lidar"]
+    odom = by_topic["/carla/ego_vehicle/odometry"]
+    assert len(odom) == 31 and len(lidar) == 16  # 1.5 s at 20 Hz and 10 Hz
+    last_t, last_cloud = lidar[-1]
+    assert last_cloud.header.frame_id == "ego_vehicle/lidar" and last_cloud.point_step == 16
+    assert last_t == rec.annotation_stamp_ns == odom[-1][0]
+    stamp = last_cloud.header.stamp
+    assert stamp.sec * 10**9 + stamp.nanosec == rec.annotation_stamp_ns
+    assert odom[-1][1].header.frame_id == "map" and odom[-1][1].child_frame_id == "ego_vehicle"
+    objs = by_topic["/carla/ego_vehicle/objects"][-1][1]
+    ids = {o.id for o in objs.objects}
+    dets = by_topic["/carla/ego_vehicle/detections3d"][-1][1]
+    assert dets.header.frame_id == "ego_vehicle/lidar"
+    assert {d.id for d in dets.detections} <= {str(i) for i in ids}
+    classes = {"car", "truck", "bus", "motorcycle", "bicycle", "pedestrian"}
+    assert all(d.results[0].hypothesis.class_id in classes for d in dets.detections)
+    for o in objs.objects:  # pose at the bottom centre of the box
+        assert o.shape.type == 1 and abs(o.pose.position.z) < 1e-6
+    route = by_topic["/carla/ego_vehicle/waypoints"]
+    assert len(route) == 1 and len(route[0][1].poses) > 50
+    spacing = np.diff([[p.pose.position.x, p.pose.position.y] for p in route[0][1].poses], axis=0)
+    assert np.allclose(np.linalg.norm(spacing, axis=1), 1.0, atol=0.05)
+
+
+def test_odometry_and_objects_are_consistent_with_the_cloud(scenes):
+    """Each detection box in the last sweep holds LiDAR points (min hits)."""
+    (out, records), _ = scenes
+    with AnyReader([out / records[0].scene], default_typestore=typestore()) as reader:
+        last = {}
+        for c, _, raw in reader.messages():
+            last[c.topic] = reader.deserialize(raw, c.msgtype)
+    cloud = last["/carla/ego_vehicle/lidar"]
+    pts = np.frombuffer(cloud.data.tobytes(), dtype="<f4").reshape(-1, 4)
+    dets = last["/carla/ego_vehicle/detections3d"].detections
+    assert dets, "the last sweep sees at least one object"
+    for d in dets:
+        c, s = d.bbox.center.position, d.bbox.size
+        yaw = 2.0 * math.atan2(d.bbox.center.orientation.z, d.bbox.center.orientation.w)
+        dx, dy = pts[:, 0] - c.x, pts[:, 1] - c.y
+        lx = math.cos(yaw) * dx + math.sin(yaw) * dy
+        ly = -math.sin(yaw) * dx + math.cos(yaw) * dy
+        inside = (
+            (np.abs(lx) <= s.x / 2 + 0.01)
+            & (np.abs(ly) <= s.y / 2 + 0.01)
+            & (np.abs(pts[:, 2] - c.z) <= s.z / 2 + 0.01)
+        )
+        assert inside.sum() >= SETTINGS.min_hits
+
+
+def test_every_message_decodes_with_the_mcap_reader(scenes):
+    (out, records), _ = scenes
+    files = list((out / records[0].scene).glob("*.mcap"))
+    assert len(files) == 1
+    n_rosbags = len(_messages(out / records[0].scene))
+    with files[0].open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        decoded = [(ch.topic, msg) for _, ch, _, msg in reader.iter_decoded_messages()]
+    assert len(decoded) == n_rosbags
+    assert {t for t, _ in decoded} == set(TOPICS)
+
+
+def test_labels_and_index(scenes):
+    (out, records), _ = scenes
+    rec = records[0]
+    text = (out / f"{rec.scene}.labels.csv").read_text().splitlines()
+    assert tuple(text[0].split(",")) == LABEL_HEADER
+    rows = read_labels(out / f"{rec.scene}.labels.csv")
+    assert rows and len(rows) == rec.labelled
+    assert all(r.annotation_stamp_ns == rec.annotation_stamp_ns for r in rows)
+    assert all(r.annotators == 7 and 0 <= r.marks <= 7 for r in rows)
+    assert {r.object_class for r in rows} <= {"vehicle", "pedestrian", "cyclist", "unknown"}
+    assert read_index(out / "index.csv") == records
+
+
+def test_missing_and_malformed_network_clear_error_no_bag(tmp_path, capsys):
+    out = tmp_path / "out"
+    with pytest.raises(NetworkError, match="does not exist"):
+        generate_scenes(out, 1, 1, NetworkOptions(net_file=tmp_path / "nope.net.xml"))
+    bad = tmp_path / "bad.net.xml"
+    bad.write_text("<net><edge id='a'>")
+    with pytest.raises(NetworkError, match="not valid XML"):
+        generate_scenes(out, 1, 1, NetworkOptions(net_file=bad))
+    assert main(["scenes", "generate", "--out", str(out), "--net", str(bad)]) == 2
+    assert "not valid XML" in capsys.readouterr().err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_seed_without_usable_clip_clear_error_no_bag(tmp_path):
+    out = tmp_path / "out"
+    short = SceneSettings(
+        warmup_s=5.0,
+        episode_s=4.0,
+        record_s=1.5,
+        horizon_s=4.0,
+        max_episodes=1,
+        ego_route_min_m=250.0,
+    )
+    with pytest.raises(SceneError, match="no usable clip"):
+        generate_scenes(out, 2, 1, NETWORK, DEMAND, LIDAR, short, log=lambda _: None)
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_failed_bag_write_leaves_nothing(tmp_path, monkeypatch, scenes):
+    def boom(*_args, **_kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(recording.BagWriter, "detections", boom)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match="disk full"):
+        _generate(out)
+    assert [p.name for p in out.iterdir()] == []

@@ -1,0 +1,76 @@
+"""Ground truth from the simulator: a scripted blocking lead vehicle, restorations."""
+
+import math
+
+import libsumo as ts
+import numpy as np
+import pytest
+
+from importance_node.scenes import labels, sim
+from importance_node.scenes.annotators import DEFAULT_ANNOTATORS
+from importance_node.scenes.demand import write_vtypes
+from importance_node.scenes.generate import SceneSettings, label_frame
+from importance_node.scenes.network import NetworkOptions, prepare_network
+
+
+@pytest.fixture(scope="module")
+def scripted(tmp_path_factory):
+    """Ego at 10 m/s on a straight one-lane street, a car stopped 45 m ahead of it, and a
+    car parked on the parallel street 100 m away."""
+    work = tmp_path_factory.mktemp("scripted")
+    net = prepare_network(NetworkOptions(kind="grid", size=3, spacing=100.0, lanes=1), work, 1)
+    sim.start(net, [], [write_vtypes(work / "vtypes.add.xml")], seed=1)
+    ts.route.add("north", ["A0A1", "A1A2"])
+    ts.route.add("parallel", ["B0B1", "B1B2"])
+    ts.vehicle.add(
+        sim.EGO_ID, "north", typeID="ego", departPos="5", departSpeed="10", departLane="best"
+    )
+    ts.vehicle.add(
+        "lead", "north", typeID="car", departPos="70", departSpeed="0", departLane="best"
+    )
+    ts.vehicle.setStop("lead", "A0A1", pos=72.0, laneIndex=1, duration=1000.0)
+    ts.vehicle.add(
+        "parked", "parallel", typeID="car", departPos="40", departSpeed="0", departLane="best"
+    )
+    ts.vehicle.setStop("parked", "B0B1", pos=45.0, laneIndex=1, duration=1000.0, flags=1)
+    for _ in range(20):
+        sim.step()
+    state = work / "scripted.state.xml"
+    sim.save_state(state)
+    ego = sim.vehicle_state(sim.EGO_ID)
+    actors = sim.actors_near(ego.x, ego.y, 150.0)
+    yield state, ego, actors
+    sim.close()
+
+
+def test_scripted_scene_layout(scripted):
+    _, ego, actors = scripted
+    by_id = {a.sumo_id: a for a in actors}
+    assert {"lead", "parked"} <= set(by_id)
+    assert ego.speed > 8.0
+    gap = math.hypot(by_id["lead"].x - ego.x, by_id["lead"].y - ego.y)
+    assert 35.0 < gap < 70.0
+    assert math.hypot(by_id["parked"].x - ego.x, by_id["parked"].y - ego.y) > 90.0
+
+
+def test_blocking_lead_marked_by_every_annotator_far_parked_car_by_none(scripted):
+    state, ego, actors = scripted
+    settings = SceneSettings(label_radius=150.0, objects_radius=150.0, horizon_s=6.0)
+    marks = label_frame(state, ego, actors, settings, DEFAULT_ANNOTATORS)
+    assert marks["lead"] == len(DEFAULT_ANNOTATORS)
+    assert marks["parked"] == 0
+
+
+def test_two_restorations_give_identical_futures(scripted):
+    state, _, actors = scripted
+    tracked = [labels.Tracked(a) for a in actors]
+    labels.roll(state, labels.Variant("factual"), tracked, 10)  # warm-up restoration
+    a = labels.roll(state, labels.Variant("factual"), tracked, 100)
+    b = labels.roll(state, labels.Variant("factual"), tracked, 100)
+    np.testing.assert_array_equal(a.ego, b.ego)
+    for sid in a.objects:
+        np.testing.assert_array_equal(a.objects[sid], b.objects[sid])
+    assert labels.rollout_difference(a, b) == 0.0
+    # and the removal of the lead really changes the ego's future (the test is not vacuous)
+    removed = labels.roll(state, labels.Variant("remove", "lead"), tracked, 100)
+    assert np.nanmax(np.abs(removed.ego[:, 3] - a.ego[:, 3])) > 3.0
