@@ -95,10 +95,10 @@ def _box_reasons(boxes: FloatArray, ids: tuple[str, ...], cfg: InputConfig) -> l
     counts = Counter(ids)
     with np.errstate(invalid="ignore"):
         size = boxes[:, 3:6]
-        finite: list[bool] = np.isfinite(boxes).all(axis=1).tolist()
-        non_positive: list[bool] = (size <= 0.0).any(axis=1).tolist()
-        too_big: list[bool] = (size > cfg.max_box_size).any(axis=1).tolist()
-        too_far: list[bool] = (np.hypot(boxes[:, 0], boxes[:, 1]) > cfg.max_range).tolist()
+        finite = np.asarray(np.isfinite(boxes).all(axis=1), dtype=bool)
+        non_positive = np.asarray((size <= 0.0).any(axis=1), dtype=bool)
+        too_big = np.asarray((size > cfg.max_box_size).any(axis=1), dtype=bool)
+        too_far = np.asarray(np.hypot(boxes[:, 0], boxes[:, 1]) > cfg.max_range, dtype=bool)
     reasons: list[str | None] = []
     for i, oid in enumerate(ids):
         if not isinstance(oid, str) or not oid:
