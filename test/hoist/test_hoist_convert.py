@@ -234,3 +234,15 @@ def test_window_stops_where_the_hero_is_missing(hoist_dir: Path, tmp_path: Path)
     convert(hoist_dir, out, ConvertOptions(history_s=0.5, route="none"), log=lambda _: None)
     stamps = [s for s, _ in _messages(out / SCENE)["/carla/ego_vehicle/odometry"]]
     assert stamps == [(k + 17) * 50_000_000 for k in range(11, 14)]
+
+
+def test_importance_eval_scores_the_converted_scene(
+    converted: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    report = tmp_path / "report"
+    args = ["eval", str(converted), "--no-ablations", "--no-pictures", "-j", "1"]
+    assert main([*args, "--out", str(report)]) == 0
+    out = capsys.readouterr().out
+    # 4 labelled objects, 302 ignored (2 marks of N=5): 3 scored, 1 of them important.
+    assert "scenes evaluated: 1" in out
+    assert "3 (1)" in out
