@@ -78,7 +78,7 @@ def _draw_objects(ax: Axes, frame: SceneFrame, cmap: Colormap) -> None:
         ax.add_patch(Polygon(np.c_[-c[:, 1], c[:, 0]], closed=True, fill=False, ec=colour,
                              ls=line, lw=width, zorder=4))  # fmt: skip
         ax.text(-box[1] + 1.0, box[0] + 1.0, f"{row.marks}/{row.annotators}", fontsize=6,
-                color="darkgreen" if label == 1 else "black", zorder=5)  # fmt: skip
+                color="darkgreen" if label == 1 else "black", zorder=5, clip_on=True)  # fmt: skip
 
 
 def _draw_counterfactuals(ax: Axes, frame: SceneFrame) -> None:
