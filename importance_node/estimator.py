@@ -72,6 +72,8 @@ class ImportanceEstimator:
         self, config: EstimatorConfig | None = None, timer: Callable[[], float] | None = None
     ) -> None:
         self.config = config or EstimatorConfig()
+        if self.config.device.startswith("cuda") and not torch.cuda.is_available():
+            raise ValueError(f"device: {self.config.device!r} requested but CUDA is not available")
         self.device = torch.device(self.config.device)
         self.timer = timer
         self.planner: Planner = make_planner(self.config)

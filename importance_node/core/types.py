@@ -146,8 +146,10 @@ class ObjectScore:
     """The estimator's verdict on one object.
 
     ``removal_raw`` is the plan deviation [m] (NaN when the object had no LiDAR point in
-    its grown box, so no removal score); ``perturbation_raw`` is ``-index`` of the
-    earliest conflict, ``-K`` when none (the authors' convention, before normalisation).
+    its grown box, so no removal score, or removal is disabled); ``perturbation_raw`` is
+    ``-index`` of the earliest conflict, ``-K`` when none (the authors' convention, before
+    normalisation), NaN when the perturbations were not evaluated (disabled, or no
+    velocity known for the object yet).
     ``removal`` and ``perturbation`` are the live-normalised scores in [0, 1].
     ``skipped`` holds a reason when the object could not be scored (its scores are then 0
     and ``importance`` is 0).
