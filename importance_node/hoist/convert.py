@@ -153,6 +153,7 @@ class Converter:
             frames = scene_frames(self.recording(ref.route), ref, self.options.history_frames)
         except WindowError as exc:
             raise SkipImageError(str(exc)) from exc
+        outcome.warnings.extend(frames[-1].states.problems)
         outcome.bev_check_px = bev_check(frames[-1], HERO_ID[ref.route], removal)
         if outcome.bev_check_px is not None and outcome.bev_check_px > BEV_WARN_PX:
             outcome.warnings.append(

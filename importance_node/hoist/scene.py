@@ -34,7 +34,6 @@ from importance_node.hoist.recording import ActorStates
 from importance_node.scenes.lidar import LidarModel
 
 FloatArray = npt.NDArray[np.float64]
-LIDAR_MOUNT = np.array([0.0, 0.0, 2.4])  # LiDAR in ego_vehicle [m], no rotation
 LIDAR_EVERY = 2  # 10 Hz sweeps on 20 Hz frames
 
 
@@ -218,7 +217,10 @@ class SceneWriter:
         m = bag.msgs
         others = np.array([i for i in range(len(ros.ids)) if i != hero], dtype=np.int64)
         r_hero = rotation_matrix(ros.rpy[hero])[0]
-        sensor = ros.origin[hero] + r_hero @ LIDAR_MOUNT
+        # The LiDAR sits mount_height above the ego origin, unrotated (bag contract: 2.4 m);
+        # the ray caster's ground plane is at -mount_height in the sensor frame.
+        mount = np.array([0.0, 0.0, self.lidar.config.mount_height])
+        sensor = ros.origin[hero] + r_hero @ mount
         sizes = ros.sizes[others]
         centres = box_centres(ros.origin[others], ros.rpy[others], sizes[:, 2], ros.walker[others])
         local = to_sensor(centres, sensor, ros.rpy[hero])

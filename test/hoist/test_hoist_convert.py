@@ -246,3 +246,18 @@ def test_importance_eval_scores_the_converted_scene(
     # 4 labelled objects, 302 ignored (2 marks of N=5): 3 scored, 1 of them important.
     assert "scenes evaluated: 1" in out
     assert "3 (1)" in out
+
+
+def test_broken_actor_entry_is_dropped_and_reported(hoist_dir: Path, tmp_path: Path) -> None:
+    rec = hoist_dir / "data" / "2" / "recording_data" / "data" / "13.npy"
+    arr = load_npy(rec)
+    arr[-1][306] = ["vehicle.audi.tt", [0.0, 0.0]]
+    np.save(rec, arr, allow_pickle=True)
+    out = tmp_path / "b"
+    outcomes = convert(hoist_dir, out, ConvertOptions(history_s=0.0, route="none"),
+                       log=lambda _: None)  # fmt: skip
+    main_outcome = next(o for o in outcomes if o.image == MAIN_IMAGE)
+    assert main_outcome.status == "converted"
+    assert any("dropped actor" in w and "306" in w for w in main_outcome.warnings)
+    _, objects = _messages(out / SCENE)["/carla/ego_vehicle/objects"][-1]
+    assert {o.id for o in objects.objects} == {301, 302, 303, 305}
