@@ -212,7 +212,8 @@ class IdmPlanner:
         s_kept = torch.where(removed, torch.full_like(s, math.inf)[None], s[None])
         nearest = torch.argmin(s_kept, dim=1)
         s_min = s_kept.gather(1, nearest[:, None]).squeeze(1)
-        vel = torch.cat([batch.velocities, torch.zeros_like(batch.velocities[:1])], 0)
+        static = torch.zeros((1, 2), dtype=batch.velocities.dtype, device=dev)
+        vel = torch.cat([batch.velocities, static], 0)  # row M: no owner, static
         v_lead = (vel[owner[nearest]] * tangent[nearest]).sum(1).clamp(min=0.0)
         return s_min - 0.5 * cfg.ego_length, torch.where(s_min.isinf(), 0.0, v_lead)
 

@@ -66,7 +66,7 @@ def removal_scores(
     raw = torch.full((n_obj,), float("nan"), dtype=plans.dtype, device=plans.device)
     cf_plans = torch.full((n_obj, *plans.shape[1:]), float("nan"), dtype=plans.dtype)
     raw[visible] = dev[rows[visible] - 1]
-    cf_plans[visible] = plans[rows[visible]].to(cf_plans.device)
+    cf_plans[visible.cpu()] = plans[rows[visible]].cpu()
     return raw, cf_plans
 
 

@@ -95,3 +95,11 @@ def test_time_going_backwards_resets_histories():
     assert len(est.histories) == 1
     result = est.step(_with(tick, stamp_ns=1_000_000_000))
     assert any("histories reset" in d for d in result.diagnostics)
+
+
+def test_all_objects_skipped_still_plans_against_their_points():
+    tick = make_tick([Actor("bad", 15.0, 0.0, size=(4.5, 1.9, 0.0)), Actor("far", 500.0, 0.0)])
+    pts = np.vstack([tick.points, [[15.0, 0.0, 1.0]] * 20]).astype(np.float32)
+    result = ImportanceEstimator().step(_with(tick, points=pts))
+    assert all(s.skipped for s in result.scores) and result.explanations == {}
+    assert result.ego_plan[-1, 0] < 15.0  # the points still block the corridor
