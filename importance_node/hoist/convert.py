@@ -179,7 +179,9 @@ class Converter:
             shutil.rmtree(bag)
         stats = self.writer.write(bag, scene, frames, HERO_ID[ref.route], self.route_xy(ref.route))
         marks = count_marks(boxes, removal.positions)
-        objects = labelled_objects(removal, marks, frames[-1], stats.last_hits, outcome.warnings)
+        objects = labelled_objects(
+            removal, marks, frames[-1], stats.last_hits, outcome.warnings, HERO_ID[ref.route]
+        )
         if not objects:
             shutil.rmtree(bag)
             raise SkipImageError("no evaluated object has a state at the annotation frame")

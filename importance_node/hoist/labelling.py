@@ -60,9 +60,22 @@ def labelled_objects(
     last: Frame,
     hits: dict[int, int],
     warnings: list[str],
+    hero: int,
 ) -> list[LabelledObject]:
+    """The objects of ``data[2]`` that can be labelled, in file order.
+
+    Left out (with a warning): the hero (never an object of the bag) and objects without
+    a state at the annotation frame (not in the bag, so not scorable). An object without
+    a pixel position keeps 0 marks, as in the authors' code.
+
+    :param marks: id -> box count (:func:`count_marks`).
+    :param hits: id -> LiDAR hits of the last sweep.
+    """
     objects = []
     for actor_id in removal.ids:
+        if actor_id == hero:
+            warnings.append(f"data[2] lists the hero {hero}; left out of the labels")
+            continue
         row = last.states.index(actor_id)
         if row is None:
             warnings.append(

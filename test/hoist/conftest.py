@@ -96,6 +96,7 @@ def removal_array() -> np.ndarray:
         [303, 0.0, plan],
         [304, 1.0, plan],
         [305, 2.0, plan],
+        [HERO, 0.0, plan],  # should never be there; must not become a label
     ]
     retention = [[i, 0.0] for i, *_ in ors]
     return object_array([[], [], ors, retention, [[], []], dict(POSITIONS)])

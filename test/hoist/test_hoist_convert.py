@@ -71,6 +71,7 @@ def test_summary_lists_every_skip_with_its_reason(converted: Path) -> None:
         1,
     )
     assert any("304" in w and "no state" in w for w in main_outcome["warnings"])
+    assert any("lists the hero 259" in w for w in main_outcome["warnings"])
     for image, reason in OTHER_IMAGES.items():
         assert by_image[image]["status"] == "skipped"
         assert reason in by_image[image]["reason"], by_image[image]["reason"]
