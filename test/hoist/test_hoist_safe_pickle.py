@@ -101,11 +101,14 @@ def test_plain_numpy_data_round_trips(tmp_path: Path) -> None:
     assert list(out[3]) == ["a", "b"]
 
 
-def test_numpy_1x_module_names_are_accepted(tmp_path: Path) -> None:
+@pytest.mark.parametrize("protocol", [2, 3])
+def test_numpy_1x_module_names_are_accepted(tmp_path: Path, protocol: int) -> None:
+    # HOIST was saved with numpy 1.19 / Python 3.6: np.save pickles with protocol 3 and
+    # the numpy.core module names.
     arr = np.empty(2, dtype=object)
     arr[0] = np.arange(3.0)
     arr[1] = np.float64(4.0)
-    payload = pickle.dumps(arr, protocol=2).replace(b"numpy._core", b"numpy.core")
+    payload = pickle.dumps(arr, protocol=protocol).replace(b"numpy._core", b"numpy.core")
     assert b"numpy.core.multiarray" in payload
     path = tmp_path / "old.npy"
     _npy_with_payload(path, payload, (2,))
