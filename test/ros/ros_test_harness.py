@@ -44,7 +44,7 @@ NODE = "/importance_estimator"
 class Harness:
     """Feeds an in-process :class:`EstimatorNode` and collects what it publishes."""
 
-    def __init__(self, overrides: dict[str, Any]) -> None:
+    def __init__(self, overrides: dict[str, Any], objects_type: type = ObjectArray) -> None:
         params = [Parameter(k, value=v) for k, v in overrides.items()]
         self.node = EstimatorNode(parameter_overrides=params)
         self.executor = MultiThreadedExecutor(num_threads=3)
@@ -63,7 +63,7 @@ class Harness:
         self.pubs = {
             LIDAR: pub(PointCloud2, LIDAR, 10),
             ODOM: pub(Odometry, ODOM, 10),
-            OBJECTS: pub(ObjectArray, OBJECTS, 10),
+            OBJECTS: pub(objects_type, overrides.get("objects_topic", OBJECTS), 10),
             ROUTE: pub(Path, ROUTE, qos.LATCHED),
         }
         self.spinner = SingleThreadedExecutor()

@@ -119,3 +119,14 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
         assert [g[2:] for g in got] == [s[2:] for s in scores]
     latency = [1e3 * (done[s] - arrivals[s]) for s in done if s in arrivals]
     print(f"\nLiDAR arrival -> result arrival at the probe [ms]: {np.round(latency, 1)}")
+
+
+def test_estimator_refuses_invalid_parameters_at_start() -> None:
+    cmd = [str(BIN / "estimator")] if (BIN / "estimator").exists() else [
+        sys.executable, "-m", "importance_node.ros.main"]  # fmt: skip
+    done = subprocess.run(
+        [*cmd, "--ros-args", "-p", "sync.tolerance:=-1.0"],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert "sync.tolerance must be a finite number > 0" in done.stderr
