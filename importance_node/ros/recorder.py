@@ -1,7 +1,8 @@
 """Record DDS topics into an MCAP rosbag2 bag (``importance record``).
 
 Messages arrive serialized (rclpy raw subscriptions) and are written as they are, with the
-receive time of the node's clock (sim time under ``use_sim_time``), through rosbags with
+receive time of the node's clock (sim time under ``use_sim_time``; messages that arrive
+before the first ``/clock`` are held and written at its time), through rosbags with
 the project's type store, so the bag has rosbag2's Jazzy layout (metadata v9, MCAP, message
 definitions and type hashes) and is readable by the real rosbag2. Each topic's type is
 taken from the graph once a publisher appears; the subscription's QoS matches the
@@ -72,6 +73,7 @@ class BagRecorder:
         self._writer.open()
         self._connections: dict[str, Any] = {}
         self._subscriptions: list[Any] = []
+        self._held: list[tuple[str, bytes]] = []
         self._lock = threading.Lock()
 
     def discover(self) -> list[str]:
@@ -101,9 +103,17 @@ class BagRecorder:
         def write(raw: bytes) -> None:
             stamp = self.node.get_clock().now().nanoseconds
             with self._lock:
-                if self._writer is not None:
-                    self._writer.write(self._connections[topic], stamp, bytes(raw))
-                    self.counts[topic] += 1
+                if self._writer is None:
+                    return
+                if stamp == 0:  # sim time before the first /clock: hold, never write t = 0
+                    self._held.append((topic, bytes(raw)))
+                    return
+                for held_topic, held in self._held:
+                    self._writer.write(self._connections[held_topic], stamp, held)
+                    self.counts[held_topic] += 1
+                self._held.clear()
+                self._writer.write(self._connections[topic], stamp, bytes(raw))
+                self.counts[topic] += 1
 
         return write
 
@@ -112,6 +122,10 @@ class BagRecorder:
             for sub in self._subscriptions:
                 self.node.destroy_subscription(sub)
             self._subscriptions.clear()
+            if self._held:
+                self.node.get_logger().warning(
+                    f"{len(self._held)} messages came before any /clock and were not written"
+                )
             if self._writer is not None:
                 self._writer.close()
                 self._writer = None  # type: ignore[assignment]
