@@ -110,7 +110,7 @@ class RigidTransform:
             self.rotation @ other.rotation, self.rotation @ other.translation + self.translation
         )
 
-    def apply(self, points: npt.NDArray[Any]) -> FloatArray:
+    def apply(self, points: npt.ArrayLike) -> FloatArray:
         """Transform (N, 3) points; returns float64 (N, 3)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         result: FloatArray = pts @ self.rotation.T + self.translation

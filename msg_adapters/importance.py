@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 from geometry_msgs.msg import Point
 from importance_msgs.msg import ObjectImportance, ObjectImportanceArray
+from nav_msgs.msg import Path
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -169,6 +170,6 @@ def clear_markers(frame_id: str, stamp_ns: int) -> MarkerArray:
     return MarkerArray(markers=[clear])
 
 
-def ego_plan_path(result: ImportanceResult, frame_id: str) -> object:
+def ego_plan_path(result: ImportanceResult, frame_id: str) -> Path:
     """``nav_msgs/Path`` of the factual ego plan, starting at the ego origin."""
     return path_from_polyline(result.ego_plan, frame_id, result.stamp_ns, start_at_origin=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -26,7 +27,7 @@ FRAMED = FramedObjects(
 )
 
 
-def _rosbags(msg, name: str):
+def _rosbags(msg: Any, name: str) -> Any:
     return typestore().deserialize_cdr(bytes(serialize_message(msg)), name)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import array
+from typing import Any
 
 import numpy as np
 import pytest
@@ -35,8 +36,9 @@ def cloud_from_struct(
     msg.is_bigendian = big_endian
     msg.fields = [
         PointField(name=n, offset=off, datatype=CODES[dtype[n].str[1:]], count=1)
-        for n, (_, off) in dtype.fields.items()
+        for n in dtype.names or ()
         if not n.startswith("pad")
+        for off in [dtype.fields[n][1] if dtype.fields else 0]
     ]
     rows = records.reshape(height, width).tobytes()
     row_bytes = width * dtype.itemsize
@@ -51,7 +53,7 @@ def cloud_from_struct(
 def structured(points: np.ndarray, spec: list[tuple[str, str]]) -> np.ndarray:
     records = np.zeros(len(points), dtype=spec)
     for column, name in enumerate(("x", "y", "z", "intensity")[: points.shape[1]]):
-        if name in records.dtype.names:
+        if name in (records.dtype.names or ()):
             records[name] = points[:, column]
     return records
 
@@ -104,7 +106,7 @@ def test_organized_cloud_with_row_padding_drops_nan_holes() -> None:
 def test_rosbags_deserialized_message_reads_the_same() -> None:
     msg = pointcloud2_from_points(XYZI, "ego_vehicle/lidar", 42)
     ts = typestore()
-    rb = ts.deserialize_cdr(bytes(serialize_message(msg)), "sensor_msgs/msg/PointCloud2")
+    rb: Any = ts.deserialize_cdr(bytes(serialize_message(msg)), "sensor_msgs/msg/PointCloud2")
     assert isinstance(rb.data, np.ndarray)
     np.testing.assert_array_equal(points_from_pointcloud2(rb), XYZI)
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import Marker
 
 from importance_node.core.types import (
@@ -14,6 +15,7 @@ from importance_node.core.types import (
     Explanation,
     ImportanceResult,
     ObjectClass,
+    Objects,
     ObjectScore,
 )
 from msg_adapters.detections import FramedObjects
@@ -48,7 +50,7 @@ WORLD = FramedObjects(
 EXPECTED_BOX = [20.0, 0.0, 0.75, 4.5, 1.9, 1.5, 0.0]
 
 
-def _cloud(frame: str = "ego_vehicle/lidar"):
+def _cloud(frame: str = "ego_vehicle/lidar") -> PointCloud2:
     pts = np.array([[20.0, 0.0, -1.9, 0.5], [5.0, 1.0, -2.4, 0.1]], dtype=np.float32)
     return pointcloud2_from_points(pts, frame, 1000)
 
@@ -85,7 +87,8 @@ def test_vision_detections_in_lidar_frame_give_the_same_boxes() -> None:
 def test_route_in_map_kept_in_world_frame_and_unknown_route_frame_noted() -> None:
     route = path_from_polyline([[10.0, 0.0], [10.0, 50.0]], "map", 0)
     prepared = prepare_tick(_cloud(), None, ODOM, route, TickConfig())
-    np.testing.assert_allclose(prepared.tick.route, [[10.0, 0.0], [10.0, 50.0]])
+    assert prepared.tick.route is not None
+    np.testing.assert_allclose(prepared.tick.route, np.array([[10.0, 0.0], [10.0, 50.0]]))
     assert "no objects message" in prepared.notes[0]
     route.header.frame_id = "odom"
     prepared = prepare_tick(_cloud(), None, ODOM, route, TickConfig())
@@ -117,7 +120,7 @@ def _score(ident: str, importance: float, important: bool, cause: Cause) -> Obje
     )  # fmt: skip
 
 
-def _result() -> tuple[ImportanceResult, object]:
+def _result() -> tuple[ImportanceResult, Objects]:
     tick = prepare_tick(_cloud(), object_array_from_framed_objects(WORLD), ODOM, None,
                         TickConfig()).tick  # fmt: skip
     plan = np.column_stack([np.arange(1, 6) * 1.0, np.zeros(5)])

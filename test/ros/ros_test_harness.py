@@ -1,3 +1,4 @@
+# mypy: disallow-untyped-calls=False
 """In-process harness: the estimator node spinning in a thread, a probe node that feeds it.
 
 Stamps are synthetic (no sim time): each sweep gets a fresh stamp 100 ms after the last.

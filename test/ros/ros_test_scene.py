@@ -35,7 +35,7 @@ from msg_adapters.odometry import odometry_from_ego_state
 from msg_adapters.path import path_from_polyline
 from msg_adapters.pointcloud import pointcloud2_from_points
 from msg_adapters.sync import select_nearest
-from msg_adapters.tick import TickConfig, prepare_tick
+from msg_adapters.tick import PreparedTick, TickConfig, prepare_tick
 from msg_adapters.time import header_ns, stamp_from_ns
 
 LIDAR, ODOM = "/carla/ego_vehicle/lidar", "/carla/ego_vehicle/odometry"
@@ -142,7 +142,9 @@ def read_bag(path: Path) -> Iterator[tuple[str, int, Any]]:
             yield conn.topic, t, store.deserialize_cdr(raw, conn.msgtype)
 
 
-def offline_ticks(messages: list[tuple[str, int, Any]], config: TickConfig, tolerance_ns: int):
+def offline_ticks(
+    messages: list[tuple[str, int, Any]], config: TickConfig, tolerance_ns: int
+) -> Iterator[PreparedTick]:
     """Ticks exactly as the node builds them, with the whole recording known."""
     by_topic: dict[str, list[tuple[int, Any]]] = {ODOM: [], OBJECTS: []}
     for topic, _, msg in messages:

@@ -1,9 +1,11 @@
+# mypy: disallow-untyped-calls=False
 """Recorder and player: bags in rosbag2's Jazzy layout; recorded QoS drives playback QoS."""
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -11,6 +13,7 @@ import rclpy
 from importance_msgs.msg import ObjectImportance, ObjectImportanceArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from rclpy.utilities import try_shutdown
 from rosbags.interfaces import (
     Qos,
     QosDurability,
@@ -84,7 +87,7 @@ def test_recorder_writes_a_rosbag2_mcap_bag(tmp_path: Path) -> None:
         talker.destroy_node()
         listener.destroy_node()
     finally:
-        rclpy.try_shutdown()
+        try_shutdown()
     assert recorder.counts == {"/route": 1, "/objects": 5}
     meta = (out / "metadata.yaml").read_text()
     assert "version: 9" in meta and "storage_identifier: mcap" in meta
@@ -92,9 +95,9 @@ def test_recorder_writes_a_rosbag2_mcap_bag(tmp_path: Path) -> None:
     with Reader(out) as reader:
         conns = {c.topic: c for c in reader.connections}
         assert conns["/objects"].msgtype == "importance_msgs/msg/ObjectImportanceArray"
-        offers = conns["/route"].ext.offered_qos_profiles
+        offers = getattr(conns["/route"].ext, "offered_qos_profiles", [])
         assert offers[0].durability == QosDurability.TRANSIENT_LOCAL
-        decoded = [
+        decoded: list[tuple[str, Any]] = [
             (c.topic, store.deserialize_cdr(raw, c.msgtype)) for c, _, raw in reader.messages()
         ]
     ids = [m.objects[0].id for t, m in decoded if t == "/objects"]

@@ -1,13 +1,16 @@
+# mypy: disallow-untyped-calls=False
 """Node parameters: the YAML mirrors every declared default; values are validated."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 import rclpy
 import yaml
 from rcl_interfaces.msg import ParameterType
+from rclpy.utilities import try_shutdown
 
 from importance_node.core.config import EstimatorConfig
 from importance_node.ros.parameters import (
@@ -22,7 +25,7 @@ from importance_node.ros.parameters import (
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _flatten(tree: dict, prefix: str = "") -> dict:
+def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     flat = {}
     for key, value in tree.items():
         if isinstance(value, dict):
@@ -68,7 +71,9 @@ def test_defaults_build_valid_settings() -> None:
         ("lidar.frame_id", "", "lidar.frame_id must not be empty"),
     ],
 )
-def test_invalid_node_settings_are_rejected_with_reason(name, value, reason) -> None:
+def test_invalid_node_settings_are_rejected_with_reason(
+    name: str, value: Any, reason: str
+) -> None:
     with pytest.raises(ValueError, match=reason):
         node_settings({**all_defaults(), name: value})
 
@@ -96,4 +101,4 @@ def test_declared_parameters_have_types_and_descriptions() -> None:
         assert set(NODE_PARAMETERS) < set(node._parameters)
         node.destroy_node()
     finally:
-        rclpy.try_shutdown()
+        try_shutdown()

@@ -1,16 +1,20 @@
+# mypy: disallow-untyped-calls=False
 """The live node survives bad input, says why on /diagnostics, and resumes (real rclpy/DDS)."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
+from rclpy.utilities import try_shutdown
 from ros_test_harness import Harness
 from ros_test_scene import T0, objects_at
+from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import Marker
 
 from msg_adapters.detections.derived_objects import object_array_from_framed_objects
@@ -20,7 +24,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
 
 
 @pytest.fixture(scope="module")
-def harness():
+def harness() -> Iterator[Harness]:
     rclpy.init()
     h = Harness(
         {
@@ -32,7 +36,7 @@ def harness():
     )
     yield h
     h.close()
-    rclpy.try_shutdown()
+    try_shutdown()
 
 
 def _resumes(h: Harness) -> None:
@@ -65,19 +69,19 @@ def test_good_input_publishes_objects_markers_and_ok_diagnostics(harness: Harnes
     assert status is not None and status.level == DiagnosticStatus.OK
 
 
-def _truncated(h: Harness, stamp: int):
+def _truncated(h: Harness, stamp: int) -> PointCloud2:
     msg = h.good_cloud(stamp)
     msg.data = msg.data[: len(msg.data) // 2]
     return msg
 
 
-def _short_step(h: Harness, stamp: int):
+def _short_step(h: Harness, stamp: int) -> PointCloud2:
     msg = h.good_cloud(stamp)
     msg.point_step = 8
     return msg
 
 
-def _unknown_type(h: Harness, stamp: int):
+def _unknown_type(h: Harness, stamp: int) -> PointCloud2:
     msg = h.good_cloud(stamp)
     msg.fields[3].datatype = 42
     return msg
@@ -91,7 +95,9 @@ def _unknown_type(h: Harness, stamp: int):
         (_unknown_type, "unknown datatype 42"),
     ],
 )
-def test_malformed_cloud_is_reported_then_node_resumes(harness: Harness, make, text) -> None:
+def test_malformed_cloud_is_reported_then_node_resumes(
+    harness: Harness, make: Callable[[Harness, int], PointCloud2], text: str
+) -> None:
     stamp = harness.next_stamp()
     harness.send(stamp, cloud=make(harness, stamp))
     status = harness.wait_status(": tick", text)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import rclpy
+from rclpy.utilities import try_shutdown
 from ros_test_harness import Harness
 from ros_test_scene import OBJECTS, ego_at, objects_at
 from vision_msgs.msg import Detection3DArray
@@ -42,6 +43,7 @@ def test_vision_detections_in_sensor_frame_are_scored() -> None:
             outputs.append(harness.wait_output(stamp))
         assert all(o is not None for o in outputs)
         last = outputs[-1]
+        assert last is not None
         assert [o.id for o in last.objects] == ["11", "12", "13"]
         expected = _in_lidar_frame(harness.stamp).boxes[0]
         lead = last.objects[0]
@@ -52,4 +54,4 @@ def test_vision_detections_in_sensor_frame_are_scored() -> None:
         assert lead.important
     finally:
         harness.close()
-        rclpy.try_shutdown()
+        try_shutdown()

@@ -1,3 +1,4 @@
+# mypy: disallow-untyped-calls=False
 """A bag played by ``importance play`` into the running ``estimator`` gives, for every sweep,
 the scores the core computes directly from the bag's (rosbags-deserialized) messages."""
 
@@ -8,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -15,13 +17,14 @@ import pytest
 import rclpy
 from importance_msgs.msg import ObjectImportanceArray
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.utilities import try_shutdown
 from ros_test_scene import LIDAR, read_bag, scene_messages, write_bag
 from sensor_msgs.msg import PointCloud2
 
 from importance_node.core.config import EstimatorConfig
 from importance_node.estimator import ImportanceEstimator
 from importance_node.ros import qos
-from msg_adapters.tick import TickConfig
+from msg_adapters.tick import PreparedTick, TickConfig
 from msg_adapters.time import header_ns
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
@@ -33,6 +36,10 @@ N_SWEEPS = 6
 def _command(name: str) -> list[str]:
     exe = BIN / name
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "importance_node.cli"]
+
+
+def _output(process: subprocess.Popen[bytes]) -> str:
+    return process.stdout.read().decode() if process.stdout else ""
 
 
 def _offline(bag: Path) -> dict[int, list[tuple[str, float, bool, int]]]:
@@ -47,7 +54,7 @@ def _offline(bag: Path) -> dict[int, list[tuple[str, float, bool, int]]]:
     return out
 
 
-def _ticks(bag: Path):
+def _ticks(bag: Path) -> Iterator[PreparedTick]:
     from ros_test_scene import offline_ticks
 
     return offline_ticks(list(read_bag(bag)), TickConfig(), tolerance_ns=50_000_000)
@@ -89,7 +96,7 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
     try:
         deadline = time.monotonic() + 30
         while probe.count_publishers("/importance_estimator/objects") == 0:
-            assert node.poll() is None, node.stdout.read().decode() if node.stdout else ""
+            assert node.poll() is None, _output(node)
             assert time.monotonic() < deadline, "estimator did not come up"
             spinner.spin_once(timeout_sec=0.1)
         player = subprocess.Popen(
@@ -100,15 +107,15 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
         deadline = time.monotonic() + 40
         while len(live) < N_SWEEPS and time.monotonic() < deadline:
             spinner.spin_once(timeout_sec=0.05)
-        assert player.wait(timeout=20) == 0, player.stdout.read().decode()
+        assert player.wait(timeout=20) == 0, _output(player)
     finally:
         node.send_signal(signal.SIGINT)
         code = node.wait(timeout=15)
-        log = node.stdout.read().decode() if node.stdout else ""
+        log = _output(node)
         if player is not None and player.poll() is None:
             player.kill()
         probe.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     assert code == 0, log
     assert sorted(live) == sorted(expected), log
     for stamp, scores in expected.items():
