@@ -272,7 +272,7 @@ class EstimatorConfig:
         return cls().replace_flat(values)
 
     def replace_flat(
-        self, values: Mapping[str, Any] | None = None, **kwargs: Any
+        self, values: Mapping[str, Any] | None = None, /, **kwargs: Any
     ) -> EstimatorConfig:
         """A copy with the given dotted keys changed (``replace_flat(**{"a.b": 1})``)."""
         merged = {**(values or {}), **kwargs}

@@ -64,11 +64,11 @@ def test_bad_objects_are_skipped_with_reasons_and_the_rest_scored():
     by_id = {s.id: s for s in result.scores if s.id != "dup"}
     assert len(result.scores) == 6
     assert by_id["lead"].skipped is None and by_id["lead"].importance > 0.5
-    assert "non-positive size" in by_id["zero"].skipped
-    assert "max_range" in by_id["far"].skipped
-    assert "not finite" in by_id["nanbox"].skipped
+    assert "non-positive size" in str(by_id["zero"].skipped)
+    assert "max_range" in str(by_id["far"].skipped)
+    assert "not finite" in str(by_id["nanbox"].skipped)
     dups = [s for s in result.scores if s.id == "dup"]
-    assert all("duplicate id" in s.skipped and s.importance == 0.0 for s in dups)
+    assert all("duplicate id" in str(s.skipped) and s.importance == 0.0 for s in dups)
     for s in result.scores:
         if s.skipped:
             assert not s.important and np.isnan(s.removal_raw) and s.id not in result.explanations

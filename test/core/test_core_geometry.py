@@ -62,7 +62,8 @@ def test_history_velocity_and_stale_ids():
     hist = ObjectHistories(HistoryConfig(length=5, max_age=1.0))
     for k in range(7):
         hist.update(k * 100_000_000, ["a"], np.array([[2.0 * k * 0.1, 1.0]]))
-    assert np.allclose(hist.velocity("a"), [2.0, 0.0])
+    velocity = hist.velocity("a")
+    assert velocity is not None and np.allclose(velocity, [2.0, 0.0])
     assert hist.velocity("nobody") is None
     hist.update(3_000_000_000, ["b"], np.array([[0.0, 0.0]]))
     assert hist.velocity("a") is None and hist.velocity("b") is None and len(hist) == 1
