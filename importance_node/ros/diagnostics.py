@@ -66,6 +66,7 @@ class TickStats:
         default_factory=lambda: collections.deque(maxlen=100)
     )
     notes: str = ""
+    last_reset: str = ""
 
     def problem(self, reason: str, sweep: bool = True) -> None:
         """Record why nothing is published; ``sweep``: a LiDAR sweep was not ticked."""
@@ -115,6 +116,7 @@ def tick_status(stats: TickStats, prefix: str) -> DiagnosticStatus:
         "stamp_to_publish_ms": _summary(stats.stamp_to_publish_ms),
         "estimator_ms": _summary(stats.compute_ms),
         "last_notes": stats.notes,
+        "last_reset": stats.last_reset,
     }
     return _status(f"{prefix}: tick", level, message, values)
 

@@ -187,7 +187,7 @@ class EstimatorNode(Node):
             synced = self._cache.take_ready(self._now_s())
             if self._cache.reset_reason:
                 self._estimator.reset()
-                self._ticks.notes = self._cache.reset_reason
+                self._ticks.last_reset = self._cache.reset_reason
                 self._cache.reset_reason = ""
             if self._next_estimator is not None:
                 self._estimator, self._next_estimator = self._next_estimator, None

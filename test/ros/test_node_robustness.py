@@ -204,3 +204,15 @@ def test_runtime_parameters_are_validated(harness: Harness) -> None:
     out = harness.wait_output(stamp)
     assert out is not None and out.threshold == pytest.approx(0.95)
     assert node.set_parameters([Parameter("estimator.threshold", value=0.5)])[0].successful
+
+
+def test_large_jump_back_resets_instead_of_rejecting(harness: Harness) -> None:
+    stamp = harness.next_stamp()
+    harness.send(stamp)
+    assert harness.wait_output(stamp) is not None
+    harness.stamp -= 5_000_000_000  # a bag played again from its start
+    replayed = harness.next_stamp()
+    harness.send(replayed)
+    assert harness.wait_output(replayed) is not None
+    status = harness.wait_status(": tick", "jumped back")
+    assert status is not None and status.level == DiagnosticStatus.OK
