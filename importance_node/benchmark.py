@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -87,17 +88,20 @@ def run_grid(
     repeats: int,
     reference_repeats: int,
     reference: bool = True,
+    on_case: Callable[[Case], None] | None = None,
 ) -> list[Case]:
     """All cases of the grid, batched first then the reference (fewer repeats)."""
-    cases = []
+    cases: list[Case] = []
     for n_thr in threads:
         for n_obj in objects:
             for n_pts in points:
-                cases.append(measure("batched", n_thr, n_obj, n_pts, repeats))
-                if reference:
-                    cases.append(
-                        measure("reference", n_thr, n_obj, n_pts, reference_repeats, warmup=1)
-                    )
+                todo = [("batched", repeats, 2)] + (
+                    [("reference", reference_repeats, 1)] if reference else []
+                )
+                for impl, n_rep, n_warm in todo:
+                    cases.append(measure(impl, n_thr, n_obj, n_pts, n_rep, warmup=n_warm))
+                    if on_case is not None:
+                        on_case(cases[-1])
     return cases
 
 

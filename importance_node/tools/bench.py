@@ -13,6 +13,7 @@ from pathlib import Path
 from importance_node.benchmark import (
     FULL_OBJECTS,
     FULL_POINTS,
+    Case,
     all_cores,
     format_table,
     run_grid,
@@ -62,7 +63,15 @@ def run(args: argparse.Namespace) -> int:
     if repeats < 1 or ref_repeats < 1 or 0 in threads:
         print("repeats and threads must be >= 1", file=sys.stderr)
         return 2
-    cases = run_grid(objects, points, threads, repeats, ref_repeats, not args.no_reference)
+
+    def progress(case: Case) -> None:
+        name = f"{case.implementation} threads={case.threads} objects={case.objects}"
+        line = f"  {name} points={case.points}: p50 {case.p50_ms:.2f} ms"
+        print(line, file=sys.stderr, flush=True)
+
+    cases = run_grid(
+        objects, points, threads, repeats, ref_repeats, not args.no_reference, progress
+    )
     print(format_table(cases))
     if args.output is not None:
         args.output.parent.mkdir(parents=True, exist_ok=True)
