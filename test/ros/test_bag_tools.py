@@ -104,3 +104,16 @@ def test_recorder_writes_a_rosbag2_mcap_bag(tmp_path: Path) -> None:
     assert ids == ["0", "1", "2", "3", "4"]
     route_msg = next(m for t, m in decoded if t == "/route")
     np.testing.assert_allclose(polyline_from_path(route_msg), xy)
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(30)
+def test_play_refuses_topics_not_in_the_bag(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ros_test_scene import scene_messages, write_bag
+
+    bag = tmp_path / "bag"
+    write_bag(bag, scene_messages(1))
+    assert cli(["play", str(bag), "--topics", "/carla/ego_vehicle/lidar", "/nope"]) == 2
+    assert "topics not in the bag: ['/nope']" in capsys.readouterr().err
