@@ -20,7 +20,6 @@ import threading
 import time
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from importance_msgs.msg import ObjectImportanceArray
 from nav_msgs.msg import Odometry, Path
@@ -33,11 +32,8 @@ from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
 from importance_node.core.types import (
-    EgoState,
     ImportanceResult,
     InvalidInputError,
-    Objects,
-    TickInput,
 )
 from importance_node.estimator import ImportanceEstimator
 from importance_node.ros import qos
@@ -55,6 +51,7 @@ from importance_node.ros.parameters import (
     estimator_config,
     node_settings,
 )
+from importance_node.ros.warmup import warmed_up
 from msg_adapters.detections import get_adapter
 from msg_adapters.importance import (
     clear_markers,
@@ -66,23 +63,6 @@ from msg_adapters.tick import PreparedTick, prepare_tick
 from msg_adapters.time import header_ns
 
 HOUSEKEEPING_PERIOD_S = 0.05
-
-
-def warmed_up(estimator: ImportanceEstimator) -> ImportanceEstimator:
-    """Run one synthetic tick (a car 15 m ahead) so the first real sweep is not slowed by
-    lazy initialisation (torch kernels, caches); the estimator is reset afterwards."""
-    rng = np.random.default_rng(0)
-    box = np.array([[15.0, 0.0, 0.75, 4.5, 1.9, 1.5, 0.0]])
-    inside = box[0, :3] + rng.uniform(-0.4, 0.4, (50, 3)) * box[0, 3:6]
-    tick = TickInput(
-        stamp_ns=0,
-        points=inside.astype(np.float32),
-        ego=EgoState(pose=np.zeros(3), speed=5.0),
-        objects=Objects(("warm-up",), np.array([1]), box, np.zeros((1, 2))),
-    )
-    estimator.step(tick)
-    estimator.reset()
-    return estimator
 
 
 class EstimatorNode(Node):
