@@ -4,13 +4,15 @@
 
 * ``derived_object_msgs``: ``derived_object_msgs/ObjectArray`` (CARLA bridge), see
   :mod:`.derived_objects`;
-* ``vision_msgs``: ``vision_msgs/Detection3DArray`` (4.1.1), see :mod:`.vision`.
+* ``vision_msgs``: ``vision_msgs/Detection3DArray`` (4.1.1), see :mod:`.vision`;
+* ``autoware_perception_msgs``: ``TrackedObjects``, see :mod:`.autoware` (the node can
+  use it only where that package is installed).
 
-Adding a family (e.g. ``autoware_perception_msgs/TrackedObjects``) = one module with a
-converter to :class:`FramedObjects` and one :func:`register_adapter` call below.
+Adding a family = one module with a converter to :class:`FramedObjects` and one
+:func:`register_adapter` call below.
 """
 
-from msg_adapters.detections import derived_objects, vision
+from msg_adapters.detections import autoware, derived_objects, vision
 from msg_adapters.detections.base import (
     DetectionAdapter,
     FramedObjects,
@@ -22,6 +24,7 @@ from msg_adapters.detections.base import (
 
 register_adapter(derived_objects.ADAPTER)
 register_adapter(vision.ADAPTER)
+register_adapter(autoware.ADAPTER)
 
 __all__ = [
     "DetectionAdapter",

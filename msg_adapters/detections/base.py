@@ -137,9 +137,18 @@ class DetectionAdapter:
     convert: Callable[[Any], FramedObjects]
 
     def message_class(self) -> type:
-        """The rclpy message class (imported on demand)."""
+        """The rclpy message class (imported on demand).
+
+        :raises ValueError: when the message package is not installed.
+        """
         package, _, name = self.msg_type.split("/")
-        cls: type = getattr(importlib.import_module(f"{package}.msg"), name)
+        try:
+            cls: type = getattr(importlib.import_module(f"{package}.msg"), name)
+        except (ImportError, AttributeError) as err:
+            raise ValueError(
+                f"detections_type {self.name!r} needs {self.msg_type}, which is not "
+                f"installed: {err}"
+            ) from err
         return cls
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace as Ns
 from typing import Any
 
 import numpy as np
@@ -112,3 +113,35 @@ def test_to_ego_rotates_boxes_and_world_velocities() -> None:
 def test_unknown_detections_type() -> None:
     with pytest.raises(ValueError, match="supported"):
         get_adapter("autoware")
+
+
+def _autoware_object(uuid: list[int], label: int, shape_type: int) -> Any:
+    pose = Ns(position=Ns(x=5.0, y=1.0, z=0.8),
+              orientation=Ns(x=0.0, y=0.0, z=math.sin(0.25), w=math.cos(0.25)))  # fmt: skip
+    footprint = Ns(points=[Ns(x=-2.0, y=-1.0), Ns(x=2.5, y=-1.0), Ns(x=2.5, y=1.0)])
+    return Ns(
+        object_id=Ns(uuid=np.array(uuid, dtype=np.uint8)),
+        classification=[Ns(label=7, probability=0.2), Ns(label=label, probability=0.7)],
+        kinematics=Ns(pose_with_covariance=Ns(pose=pose),
+                      twist_with_covariance=Ns(twist=Ns(linear=Ns(x=2.0, y=0.0, z=0.0)))),
+        shape=Ns(type=shape_type, dimensions=Ns(x=4.0, y=1.8, z=1.6), footprint=footprint),
+    )  # fmt: skip
+
+
+def test_autoware_tracked_objects_duck_typed() -> None:
+    msg = Ns(
+        header=Ns(frame_id="map", stamp=Ns(sec=3, nanosec=5)),
+        objects=[_autoware_object(list(range(16)), 1, 0), _autoware_object([255] * 16, 6, 2),
+                 _autoware_object([1] * 15, 1, 0)],
+    )  # fmt: skip
+    adapter = get_adapter("autoware_perception_msgs")
+    out = adapter.convert(msg)
+    assert out.ids == ("000102030405060708090a0b0c0d0e0f", "f" * 32)
+    np.testing.assert_array_equal(out.classes, [ObjectClass.VEHICLE, ObjectClass.CYCLIST])
+    np.testing.assert_allclose(out.boxes[0], [5.0, 1.0, 0.8, 4.0, 1.8, 1.6, 0.5], atol=1e-12)
+    np.testing.assert_allclose(out.boxes[1, 3:6], [4.5, 2.0, 1.6])
+    # 2 m/s along the object's heading (0.5 rad) in the header frame.
+    np.testing.assert_allclose(out.velocities[0], [2 * math.cos(0.5), 2 * math.sin(0.5)])
+    assert out.rejected == ("object #2: UUID has 15 bytes, expected 16",)
+    with pytest.raises(ValueError, match="not installed"):
+        adapter.message_class()

@@ -1,0 +1,95 @@
+"""``autoware_perception_msgs/TrackedObjects`` (1.12/1.13): UUID ids, twist in the object frame.
+
+The package is not installable here, so the node can only subscribe where it is installed;
+the converter reads attributes only and is tested with duck-typed messages. Conventions
+(ros_interfaces.md §3): ``object_id.uuid`` is 16 bytes -> 32 lowercase hex digits; the
+class is the classification with the highest probability; ``kinematics`` pose is the box
+centre; the twist is in the **object frame** and is rotated by the object yaw into the
+header frame; ``shape`` BOUNDING_BOX uses ``dimensions`` (x = length), CYLINDER
+``dimensions.x`` as the diameter, POLYGON the footprint's extent (object frame) and
+``dimensions.z`` as the height.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from importance_node.core.types import ObjectClass
+from msg_adapters.detections.base import (
+    Converted,
+    DetectionAdapter,
+    FramedObjects,
+    RejectedObjectError,
+    assemble,
+    centre_box,
+    convert_all,
+    is_finite,
+)
+from msg_adapters.time import header_ns
+
+# ObjectClassification labels: CAR=1, TRUCK=2, BUS=3, TRAILER=4, MOTORCYCLE=5, BICYCLE=6,
+# PEDESTRIAN=7; UNKNOWN=0 and ANIMAL/HAZARD/OVER_/UNDER_DRIVABLE (8..11) stay UNKNOWN.
+LABELS = {
+    **dict.fromkeys((1, 2, 3, 4, 5), ObjectClass.VEHICLE),
+    6: ObjectClass.CYCLIST,
+    7: ObjectClass.PEDESTRIAN,
+}
+BOUNDING_BOX, CYLINDER, POLYGON = 0, 1, 2
+
+
+def uuid_hex(uuid: Any) -> str:
+    """32 hex digits of a 16-byte ``unique_identifier_msgs/UUID``."""
+    raw = bytes(int(b) & 0xFF for b in uuid.uuid)
+    if len(raw) != 16:
+        raise RejectedObjectError(f"UUID has {len(raw)} bytes, expected 16")
+    return raw.hex()
+
+
+def _size(shape: Any) -> tuple[float, float, float]:
+    d = shape.dimensions
+    kind = int(shape.type)
+    if kind == BOUNDING_BOX:
+        return float(d.x), float(d.y), float(d.z)
+    if kind == CYLINDER:
+        return float(d.x), float(d.x), float(d.z)
+    if kind == POLYGON and len(shape.footprint.points) >= 3:
+        xy = np.array([(p.x, p.y) for p in shape.footprint.points], dtype=np.float64)
+        extent = xy.max(axis=0) - xy.min(axis=0)
+        return float(extent[0]), float(extent[1]), float(d.z)
+    raise RejectedObjectError(f"unsupported shape type {kind}")
+
+
+def _class(classification: Any) -> ObjectClass:
+    best = max(classification, key=lambda c: float(c.probability), default=None)
+    if best is None:
+        return ObjectClass.UNKNOWN
+    return LABELS.get(int(best.label), ObjectClass.UNKNOWN)
+
+
+def _convert_object(index: int, obj: Any) -> Converted:
+    kinematics = obj.kinematics
+    pose = kinematics.pose_with_covariance.pose
+    box = centre_box(pose, _size(obj.shape), lift=0.0)
+    v = kinematics.twist_with_covariance.twist.linear
+    if is_finite(v.x, v.y):
+        c, s = math.cos(box[6]), math.sin(box[6])  # object frame -> header frame
+        velocity = np.array([c * v.x - s * v.y, s * v.x + c * v.y], dtype=np.float64)
+    else:
+        velocity = np.full(2, np.nan)
+    return uuid_hex(obj.object_id), _class(obj.classification), box, velocity
+
+
+def framed_objects_from_tracked_objects(msg: Any) -> FramedObjects:
+    """Boxes and header-frame ground velocities of a ``TrackedObjects`` message."""
+    items, rejected = convert_all(msg.objects, _convert_object)
+    return assemble(msg.header.frame_id, header_ns(msg), items, rejected)
+
+
+ADAPTER = DetectionAdapter(
+    name="autoware_perception_msgs",
+    msg_type="autoware_perception_msgs/msg/TrackedObjects",
+    convert=framed_objects_from_tracked_objects,
+)
