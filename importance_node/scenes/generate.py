@@ -166,11 +166,8 @@ def label_frame(
     tracked = [Tracked(a) for a in near]
     cf_ids = {a.sumo_id for a in near[: settings.max_cf_objects]}
     factual, cfs, mismatch = all_rollouts(state, tracked, cf_ids, _steps(settings.horizon_s))
-    if mismatch > 1e-6:
-        print(
-            f"note: restorations of {state.name} drifted by up to {mismatch:.3g} m after "
-            "some counterfactual; each counterfactual was compared with its own baseline"
-        )
+    if mismatch > 0.0:
+        raise SceneError(f"two restorations of {state.name} differ by {mismatch:.3g} m")
     sizes = {a.sumo_id: (a.length, a.width) for a in near}
     evidence = ann.gather(factual, cfs, sizes, (ego.length, ego.width))
     return ann.mark_counts(evidence, annotators)

@@ -129,3 +129,36 @@ def read_index(path: Path) -> list[SceneRecord]:
 
 def label_class(kind: str) -> str:
     return LABEL_CLASS.get(kind, "unknown")
+
+
+def summarize(folder: Path) -> str:
+    """Label distribution of a scene folder: share important per class and per manoeuvre.
+
+    Uses the paper's rule: important if marks >= floor(0.6 N), unimportant if
+    marks <= floor(0.2 N), ignored in between.
+    """
+    records = read_index(folder / "index.csv")
+    by_class: dict[str, list[int]] = {}
+    by_maneuver: dict[str, list[int]] = {}
+    for rec in records:
+        for row in read_labels(folder / f"{rec.scene}.labels.csv"):
+            n = row.annotators
+            verdict = 0 if row.marks >= n * 6 // 10 else 1 if row.marks <= n * 2 // 10 else 2
+            for key, table in ((row.object_class, by_class), (rec.maneuver, by_maneuver)):
+                table.setdefault(key, [0, 0, 0])[verdict] += 1
+    lines = [
+        f"{len(records)} scenes",
+        "group: important / unimportant / ignored (share important)",
+    ]
+    total = [0, 0, 0]
+    for title, table in (("class", by_class), ("maneuver", by_maneuver)):
+        for key in sorted(table):
+            imp, unimp, ign = table[key]
+            share = imp / max(imp + unimp + ign, 1)
+            lines.append(f"{title} {key}: {imp} / {unimp} / {ign} ({share:.0%})")
+    for counts in by_class.values():
+        total = [a + b for a, b in zip(total, counts, strict=True)]
+    lines.append(
+        f"all: {total[0]} / {total[1]} / {total[2]} ({total[0] / max(sum(total), 1):.0%})"
+    )
+    return "\n".join(lines)

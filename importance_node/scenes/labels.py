@@ -83,7 +83,7 @@ def _row(state: ActorState) -> list[float]:
 
 def roll(state_file: Path, variant: Variant, tracked: Sequence[Tracked], steps: int) -> Rollout:
     """Restore ``state_file``, apply ``variant`` and step ``steps`` times."""
-    ts.simulation.loadState(str(state_file))
+    sim.restore(state_file)
     if variant.name != "factual":
         _apply(variant)
     ego = np.full((steps, 4), np.nan)
@@ -199,42 +199,34 @@ def all_rollouts(
 ) -> tuple[Rollout, list[Rollout], float]:
     """The factual rollout and every counterfactual one for the saved state.
 
-    SUMO 1.28's first restorations of a freshly saved state can differ from later ones
-    (some bookkeeping is not in the state), so two warm-up restorations run first; a
-    factual rollout after every counterfactual is the baseline of the next one, and any
-    difference between consecutive factual rollouts is reported as ``mismatch``.
+    Every rollout is a fresh start of SUMO from the state file (:func:`sim.restore`); a
+    second factual rollout at the end checks that restorations agree.
 
     :param tracked: objects whose futures are followed in every rollout.
     :param cf_ids: ids of the objects that get their own counterfactuals.
-    :returns: ``(factual, counterfactuals, mismatch)``: the first factual rollout, the
-        counterfactuals (each with its ``baseline``), and the largest position difference
-        [m] between consecutive factual rollouts (0 when restorations agree).
+    :returns: ``(factual, counterfactuals, mismatch)``: the factual rollout, the
+        counterfactuals (each with ``baseline`` = the factual), and the largest position
+        difference [m] between the two factual rollouts (0 when restorations agree).
     """
-    ts.simulation.loadState(str(state_file))
+    sim.restore(state_file)
     plans: list[Variant] = ego_variants()
     for t in tracked:
         if t.sumo_id in cf_ids:
             plans += [v for v in variants_for(t.state) if v.name != "step_out"]
-    for _ in range(2):
-        roll(state_file, Variant("factual"), (), steps)
     factual = roll(state_file, Variant("factual"), tracked, steps)
-    # Some counterfactuals (rarely) change simulator bookkeeping that outlives loadState,
-    # so each one is compared against a factual restored right before it.
-    baseline, mismatch, out = factual, 0.0, []
+    out = []
     for v in plans:
         r = roll(state_file, v, tracked, steps)
-        r.baseline = baseline
+        r.baseline = factual
         out.append(r)
-        check = roll(state_file, Variant("factual"), tracked, steps)
-        mismatch = max(mismatch, rollout_difference(baseline, check))
-        baseline = check
     for t in tracked:
         if t.sumo_id in cf_ids and t.state.is_person:
             step = step_out(factual, t.state)
             if step is not None:
                 step.baseline = factual
                 out.append(step)
-    return factual, out, mismatch
+    check = roll(state_file, Variant("factual"), tracked, steps)
+    return factual, out, rollout_difference(factual, check)
 
 
 def rollout_difference(a: Rollout, b: Rollout) -> float:

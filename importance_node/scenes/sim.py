@@ -74,8 +74,21 @@ def sumo_yaw(angle_deg: float) -> float:
     return math.atan2(math.sin(yaw), math.cos(yaw))
 
 
-def start(net: Path, routes: Sequence[Path], additional: Sequence[Path], seed: int) -> None:
-    """Start libsumo (closing any earlier run in this process)."""
+_last_start: list[str] = []
+
+
+def start(
+    net: Path,
+    routes: Sequence[Path],
+    additional: Sequence[Path],
+    seed: int,
+    state: Path | None = None,
+) -> None:
+    """Start libsumo (closing any earlier run in this process).
+
+    :param state: a state saved by :func:`save_state` to start from.
+    :raises SceneError: when SUMO refuses the network, routes or state.
+    """
     close()
     cmd = [sumo_binary("sumo"), "-n", str(net), "--step-length", str(STEP_S)]
     if routes:
@@ -89,6 +102,9 @@ def start(net: Path, routes: Sequence[Path], additional: Sequence[Path], seed: i
     # Saved states must hold the RNGs and the pedestrians; pedestrians must not dawdle.
     cmd += ["--lanechange.duration", "2.0", "--save-state.rng", "--save-state.transportables"]
     cmd += ["--pedestrian.striping.dawdling", "0"]
+    _last_start[:] = cmd
+    if state is not None:
+        cmd += ["--load-state", str(state)]
     try:
         ts.start(cmd)
     except ts.TraCIException as exc:
@@ -185,3 +201,23 @@ def time_s() -> float:
 def save_state(path: Path) -> None:
     """Save the full simulation state (with RNGs and pedestrians) to ``path``."""
     ts.simulation.saveState(str(path))
+
+
+def restore(path: Path) -> None:
+    """Restart the last started simulation from a saved state.
+
+    A fresh start (``--load-state``) rather than ``simulation.loadState``: in SUMO 1.28
+    ``loadState`` into a running simulation keeps some junction bookkeeping of the run
+    before it (e.g. after a vehicle sped through a junction), so a later restoration of
+    the same state can drive differently; a fresh start from the state file is exact
+    and, on these networks, faster than ``loadState``.
+
+    :raises SceneError: when no simulation was started before or SUMO refuses the state.
+    """
+    if not _last_start:
+        raise SceneError("restore() needs a simulation started before")
+    close()
+    try:
+        ts.start([*_last_start, "--load-state", str(path)])
+    except ts.TraCIException as exc:
+        raise SceneError(f"SUMO could not load the state {path}: {exc}") from exc

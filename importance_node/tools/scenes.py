@@ -50,6 +50,20 @@ def register(parser: argparse.ArgumentParser) -> None:
     gen.add_argument("--max-cf-objects", type=int, default=12)
     gen.add_argument("--min-hits", type=int, default=5, help="LiDAR hits for a detection")
     gen.set_defaults(func=run)
+    stats = sub.add_parser("stats", help="label distribution of a generated folder")
+    stats.add_argument("folder", type=Path, help="folder with index.csv and labels")
+    stats.set_defaults(func=run_stats)
+
+
+def run_stats(args: argparse.Namespace) -> int:
+    from importance_node.scenes.index import summarize
+
+    try:
+        print(summarize(args.folder))
+    except (OSError, ValueError, KeyError) as exc:
+        print(f"importance scenes stats: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
