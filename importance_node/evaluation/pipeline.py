@@ -59,12 +59,16 @@ def evaluate_offline(
     pictures: bool = True,
     settings: ReplaySettings | None = None,
     stream: TextIO | None = None,
+    cache: Path | None = None,
 ) -> Evaluation:
-    """Replay every bag under ``paths`` once per variant and build the tables."""
+    """Replay every bag under ``paths`` once per variant and build the tables.
+
+    :param cache: folder of cached per-scene records (see :mod:`.cache`); None = off.
+    """
     flat = config.to_flat()
     replay_settings = settings or ReplaySettings.from_node()
     jobs = [
-        Job(bag, v, flat, keep_frames=pictures and v == FULL, settings=replay_settings)
+        Job(bag, v, flat, pictures and v == FULL, replay_settings, cache)
         for bag in find_bags(paths)
         for v in variants
     ]

@@ -19,6 +19,7 @@ from typing import Any, TextIO
 
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.types import ImportanceResult, TickInput
+from importance_node.evaluation import cache
 from importance_node.evaluation.errors import LabelsMismatchError
 from importance_node.evaluation.labels import SceneLabels, labels_path_for, read_labels
 from importance_node.evaluation.methods import ObjectRecord
@@ -35,6 +36,7 @@ class Job:
     config_flat: dict[str, Any]
     keep_frames: bool = False
     settings: ReplaySettings = field(default_factory=ReplaySettings.from_node)
+    cache: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -76,14 +78,22 @@ def load_scene_labels(bag: Path) -> SceneLabels:
 def run_job(job: Job) -> JobOutcome:
     """One replay; every expected failure comes back as an outcome with its error name."""
     start = time.perf_counter()
+    key = None
     try:
         labels = load_scene_labels(job.bag)
+        if job.cache is not None and not job.keep_frames:
+            key = cache.job_key(job.bag, job.variant, job.config_flat, job.settings)
+            hit = cache.load(job.cache, key)
+            if hit is not None:
+                return JobOutcome(job.bag, job.variant, hit[0], ticks=hit[1], notes=("cached",))
         config = variant_config(EstimatorConfig.from_flat(job.config_flat), job.variant)
         replay = replay_bag(job.bag, config, set(labels.stamps), job.settings, job.keep_frames)
         records = scene_records(labels, replay.outputs, str(job.bag))
     except Exception as exc:  # reported by name in the output and the exit status
         return JobOutcome(job.bag, job.variant, error=f"{type(exc).__name__}: {exc}",
                           seconds=time.perf_counter() - start)  # fmt: skip
+    if key is not None and job.cache is not None:
+        cache.store(job.cache, key, records, replay.ticks)
     return JobOutcome(
         job.bag, job.variant, records, replay.frames, None, tuple(replay.notes),
         replay.ticks, time.perf_counter() - start,
@@ -94,9 +104,10 @@ def _progress(stream: TextIO, done: int, total: int, outcome: JobOutcome) -> Non
     state = (
         "FAILED " + (outcome.error or "") if outcome.error else f"{len(outcome.records)} objects"
     )
+    took = "cached" if "cached" in outcome.notes else f"{outcome.seconds:.1f} s"
     stream.write(
         f"[{done}/{total}] {outcome.bag.name} {outcome.variant}: {state} "
-        f"({outcome.ticks} ticks, {outcome.seconds:.1f} s)\n"
+        f"({outcome.ticks} ticks, {took})\n"
     )
     stream.flush()
 

@@ -60,6 +60,12 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-pictures", action="store_true", help="skip bird's-eye PNGs")
     parser.add_argument(
+        "--cache",
+        type=Path,
+        help="keep per-scene replay records here and reuse them while bag, labels, "
+        "configuration and settings are unchanged (resumable long evaluations)",
+    )
+    parser.add_argument(
         "--jobs",
         "-j",
         type=int,
@@ -87,7 +93,9 @@ def run(args: argparse.Namespace) -> int:
             return 2
         variants = (FULL,) if args.no_ablations else VARIANTS
         pictures = args.out is not None and not args.no_pictures
-        evaluation = evaluate_offline(args.paths, config, variants, args.jobs, pictures, settings)
+        evaluation = evaluate_offline(
+            args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
+        )
     print_evaluation(evaluation)
     for path in args.params_file or []:
         warning = overlap_warning(path, evaluation.scenes)

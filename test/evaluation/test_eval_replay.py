@@ -155,3 +155,22 @@ def test_cli_writes_report(scene_bag, tmp_path, capsys):
     for name in ("tables.md", "tables.json", "table_all.csv", "pr_all.png", "scenes/"
                  f"{scene_bag.name}.png"):  # fmt: skip
         assert (out_dir / name).stat().st_size > 0, name
+
+
+def test_cache_returns_the_same_records(scene_bag, tmp_path):
+    flat = EstimatorConfig().to_flat()
+    job = Job(scene_bag, "removal_only", flat, cache=tmp_path / "cache")
+    first, second = run_job(job), run_job(job)
+    assert "cached" not in first.notes and "cached" in second.notes
+    assert len(first.records) == len(second.records) == 4
+    for a, b in zip(first.records, second.records, strict=True):
+        assert (a.object_id, a.label, a.importance, a.distance) == (
+            b.object_id,
+            b.label,
+            b.importance,
+            b.distance,
+        )
+        assert a.removal_raw == pytest.approx(b.removal_raw, nan_ok=True)
+        assert math.isnan(b.perturbation_raw)  # switched off: NaN survives the round trip
+    changed = Job(scene_bag, "removal_only", {**flat, "threshold": 0.9}, cache=tmp_path / "cache")
+    assert "cached" not in run_job(changed).notes
