@@ -11,6 +11,21 @@ Stages of :meth:`ImportanceEstimator.step` (names as in ``timings_ms``):
 
 No clock is read unless a ``timer`` callable is injected, and no global random state is
 used, so the same inputs give the same result.
+
+Conventions (see also :mod:`importance_node.core.config`):
+
+* plan waypoint k (0-based) is at ``(k + 1) * planner.dt``; every object and ego variant
+  is sampled at the same times, and ``time_to_conflict = (conflict_index + 1) * dt``;
+* a conflict is a closest approach (argmin over k, the authors' choice) of box centres
+  under ``perturbation.static_distance`` / ``moving_distance``; the perturbation score is
+  ``-index`` of the earliest one over all (object variant x ego variant) pairs;
+* the cause names the earliest *single* perturbation (object variant against the plan,
+  or ego variant against the forecast), see ``ObjectScore.object_variant`` /
+  ``ego_variant`` for the pair that set the index;
+* ``distance`` is from the ego origin to the box centre (2D); pedestrians and cyclists
+  (``pedestrian.classes``, as in the authors' code) score ``clip(1 - d / range, 0, 1)``;
+* objects with no velocity from the source get one from their history (2+ sightings);
+  until then they get no perturbation score (NaN raw), as the authors skip them.
 """
 
 from __future__ import annotations
