@@ -16,6 +16,8 @@ LANE = {Cause.OBJECT_LANE_CHANGE_LEFT, Cause.OBJECT_LANE_CHANGE_RIGHT,
         Cause.EGO_LANE_CHANGE_LEFT, Cause.EGO_LANE_CHANGE_RIGHT}  # fmt: skip
 EGO = {Cause.EGO_HARD_STOP, Cause.EGO_SPEED_UP, Cause.EGO_LANE_CHANGE_LEFT,
        Cause.EGO_LANE_CHANGE_RIGHT}  # fmt: skip
+OBJECT = {Cause.OBJECT_HARD_STOP, Cause.OBJECT_SPEED_UP, Cause.OBJECT_LANE_CHANGE_LEFT,
+          Cause.OBJECT_LANE_CHANGE_RIGHT}  # fmt: skip
 
 
 def _ticks():
@@ -46,6 +48,7 @@ def base():
         ("perturbation.speed_up", SPEED_UPS),
         ("perturbation.lane_change", LANE),
         ("perturbation.perturb_ego", EGO),
+        ("perturbation.perturb_objects", OBJECT),
     ],
 )
 def test_variant_switch_changes_only_conflicts_that_used_it(base, key, names):
