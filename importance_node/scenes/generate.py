@@ -32,6 +32,7 @@ from importance_node.scenes.index import (
     index_csv,
     label_class,
     labels_csv,
+    read_index,
     write_text_atomic,
 )
 from importance_node.scenes.labels import Tracked, all_rollouts
@@ -213,6 +214,9 @@ def generate_scenes(
 ) -> list[SceneRecord]:
     """Generate up to ``count`` scenes into ``out_dir`` (bags, labels, ``index.csv``).
 
+    Scenes are named ``scene_<seed>_<n>``; a folder with an ``index.csv`` from another
+    seed is extended (its index keeps the earlier rows).
+
     :raises NetworkError: on a missing or malformed network.
     :raises SceneError: when no usable clip was found (nothing is written then).
     """
@@ -224,6 +228,10 @@ def generate_scenes(
         raise ValueError("at least 5 annotators are needed")
     out_dir = Path(out_dir)
     records: list[SceneRecord] = []
+    # A folder that already holds scenes gets more: its index is kept and extended.
+    earlier = read_index(out_dir / "index.csv") if (out_dir / "index.csv").is_file() else []
+    if any(r.scene.startswith(f"scene_{seed}_") for r in earlier):
+        raise FileExistsError(f"{out_dir} already holds scenes of seed {seed}")
     counts: dict[str, int] = {}
     episodes = settings.max_episodes or 3 * count + 2
     with tempfile.TemporaryDirectory(prefix="scenes-") as tmp:
@@ -259,7 +267,7 @@ def generate_scenes(
                         counts[maneuver] -= 1
                         continue
                     records.append(rec)
-                    write_text_atomic(out_dir / "index.csv", index_csv(records))
+                    write_text_atomic(out_dir / "index.csv", index_csv(earlier + records))
                     log(
                         f"{rec.scene}: {maneuver}, {rec.labelled} labelled, "
                         f"{rec.important} important, {time.perf_counter() - t0:.1f} s"

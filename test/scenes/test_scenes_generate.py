@@ -198,3 +198,14 @@ def test_failed_bag_write_leaves_nothing(tmp_path, monkeypatch, scenes):
     with pytest.raises(RuntimeError, match="disk full"):
         _generate(out)
     assert [p.name for p in out.iterdir()] == []
+
+
+def test_stats_and_refusing_a_seed_already_in_the_folder(scenes, capsys):
+    (out, records), _ = scenes
+    assert main(["scenes", "stats", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "1 scenes" in text and f"maneuver {records[0].maneuver}" in text
+    before = sorted(p.name for p in out.iterdir())
+    with pytest.raises(FileExistsError, match="seed 5"):
+        _generate(out)
+    assert sorted(p.name for p in out.iterdir()) == before

@@ -1,0 +1,127 @@
+"""Pure parts of scene generation: footprint geometry, TTC, marks, clip selection, ids."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from importance_node.scenes import ego as ego_mod
+from importance_node.scenes.annotators import (
+    DEFAULT_ANNOTATORS,
+    Annotator,
+    Conflict,
+    Evidence,
+    marks,
+    rect_gap,
+    ttc_series,
+)
+from importance_node.scenes.network import NetworkError, NetworkOptions, check_network
+from importance_node.scenes.sim import STEP_S, sumo_yaw
+
+
+def test_sumo_angle_to_ros_yaw():
+    assert sumo_yaw(0.0) == pytest.approx(math.pi / 2)  # north
+    assert sumo_yaw(90.0) == pytest.approx(0.0)  # east
+    assert sumo_yaw(180.0) == pytest.approx(-math.pi / 2)  # south
+    assert abs(sumo_yaw(270.0)) == pytest.approx(math.pi)  # west
+
+
+def test_rect_gap_separated_touching_overlapping_and_rotated():
+    a = np.array([[0.0, 0.0, 0.0, 4.0, 2.0]])
+    assert rect_gap(a, np.array([[7.0, 0.0, 0.0, 4.0, 2.0]]))[0] == pytest.approx(3.0)
+    assert rect_gap(a, np.array([[0.0, 3.5, 0.0, 4.0, 2.0]]))[0] == pytest.approx(1.5)
+    assert rect_gap(a, np.array([[1.0, 0.5, 0.3, 4.0, 2.0]]))[0] == 0.0
+    # a box turned by 90 deg: its half length 2 now extends along y
+    assert rect_gap(a, np.array([[0.0, 5.0, math.pi / 2, 4.0, 2.0]]))[0] == pytest.approx(2.0)
+    assert np.isnan(rect_gap(a, np.array([[np.nan, 0.0, 0.0, 4.0, 2.0]]))[0])
+
+
+def test_ttc_of_closing_and_of_parallel_traffic():
+    steps = 20
+    ego = np.tile([0.0, 0.0, 0.0, 10.0], (steps, 1))
+    ahead = np.tile([20.0, 0.0, 0.0, 0.0], (steps, 1))  # stopped 20 m ahead
+    ttc = ttc_series(ego, ahead, (4.0, 2.0), (4.0, 2.0))
+    assert ttc[0] == pytest.approx(1.6, abs=0.1)  # (20 - 4) m at 10 m/s
+    beside = np.tile([0.0, 3.5, 0.0, 10.0], (steps, 1))  # same speed, next lane
+    assert np.all(np.isinf(ttc_series(ego, beside, (4.0, 2.0), (4.0, 2.0))))
+
+
+def _evidence(pos_dev=0.0, speed_dev=0.0, gap=10.0, ttc=np.inf, at_s=1.0):
+    n = int(6.0 / STEP_S)
+    k = int(at_s / STEP_S)
+    pos, speed = np.zeros(n), np.zeros(n)
+    pos[k:], speed[k:] = pos_dev, speed_dev
+    g, t = np.full(n, 10.0), np.full(n, np.inf)
+    g[k:], t[k:] = gap, ttc
+    return Evidence([Conflict(g, t)], [(pos, speed)])
+
+
+def test_marks_follow_each_annotators_thresholds():
+    a = Annotator("x", horizon_s=3.0, gap_m=1.0, ttc_s=2.0, path_tol_m=1.0, speed_tol_mps=1.0)
+    assert not marks(a, _evidence())
+    assert marks(a, _evidence(pos_dev=1.5))
+    assert marks(a, _evidence(speed_dev=1.5))
+    assert marks(a, _evidence(gap=0.5))
+    assert marks(a, _evidence(ttc=1.5))
+    assert not marks(a, _evidence(gap=0.5, at_s=4.0))  # beyond the horizon
+    counts = [sum(marks(b, _evidence(gap=g)) for b in DEFAULT_ANNOTATORS) for g in (0.1, 1.1, 3)]
+    assert counts[0] == len(DEFAULT_ANNOTATORS) and 0 < counts[1] < counts[0] and counts[2] == 0
+
+
+def _log(speeds, yaws, lanes, edges, leader=math.inf, ped=False):
+    n = len(speeds)
+    return ego_mod.EgoLog(
+        times=[i * STEP_S for i in range(n)],
+        poses=[(0.0, 0.0, y) for y in yaws],
+        speeds=list(speeds),
+        lane_index=list(lanes),
+        edge=list(edges),
+        leader_gap=[leader] * n,
+        ped_ahead=[ped] * n,
+    )
+
+
+def test_manoeuvre_classification():
+    n = 200
+    k = 120
+    straight = _log([10.0] * n, [0.0] * n, [1] * n, ["e"] * n)
+    assert ego_mod.classify(straight, k) == "straight"
+    yaws = np.clip((np.arange(n) - 90) / 60.0, 0.0, 1.0) * math.pi / 2  # 90 deg in 3 s
+    turning = _log([8.0] * n, yaws, [1] * n, ["e"] * n)
+    assert ego_mod.classify(turning, k) == "turn"
+    lanes = [1] * 110 + [2] * 90
+    assert ego_mod.classify(_log([10.0] * n, [0.0] * n, lanes, ["e"] * n), k) == "lane_change"
+    braking = np.concatenate([np.full(60, 10.0), np.linspace(10.0, 0.0, 60), np.zeros(80)])
+    assert ego_mod.classify(_log(braking, [0.0] * n, [1] * n, ["e"] * n, ped=True), k) == (
+        "yield_pedestrian"
+    )
+    assert ego_mod.classify(_log(braking, [0.0] * n, [1] * n, ["e"] * n, leader=8.0), k) == (
+        "follow_vehicle"
+    )
+    junction = ["e"] * 115 + [":j_0"] * 10 + ["f"] * 75
+    assert ego_mod.classify(_log([10.0] * n, [0.0] * n, [1] * n, junction), k) == "intersection"
+    assert ego_mod.classify(straight, 10) is None  # no history yet
+
+
+def test_clip_selection_steers_to_the_target_shares_and_keeps_gaps():
+    cands = {k: "straight" for k in range(0, 4000, 10)}
+    cands.update({k: "turn" for k in range(5, 4000, 50)})
+    counts: dict[str, int] = {}
+    chosen = ego_mod.select_clips(cands, counts, 10, np.random.default_rng(0), 100)
+    steps = [k for k, _ in chosen]
+    assert all(b - a >= 100 for a, b in itertools.pairwise(steps))
+    assert counts.get("turn", 0) > counts.get("straight", 0)
+
+
+def test_network_options_and_check(tmp_path):
+    with pytest.raises(NetworkError):
+        NetworkOptions(kind="hexagon")
+    wrong_root = tmp_path / "x.net.xml"
+    wrong_root.write_text("<routes/>")
+    with pytest.raises(NetworkError, match="not a SUMO network"):
+        check_network(wrong_root)
+    no_roads = tmp_path / "y.net.xml"
+    no_roads.write_text('<net><edge id="s"><lane id="s_0" allow="pedestrian"/></edge></net>')
+    with pytest.raises(NetworkError, match="no lane"):
+        check_network(no_roads)
