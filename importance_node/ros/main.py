@@ -2,11 +2,40 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.utilities import try_shutdown
+from rclpy.utilities import remove_ros_args, try_shutdown
+
+DESCRIPTION = """\
+Live object importance: one estimator tick per LiDAR sweep.
+
+inputs (parameters lidar_topic, odometry_topic, objects_topic, route_topic):
+  /carla/ego_vehicle/lidar      sensor_msgs/PointCloud2 (sensor-data QoS)
+  /carla/ego_vehicle/odometry   nav_msgs/Odometry
+  /carla/ego_vehicle/objects    derived_object_msgs/ObjectArray (detections_type)
+  /carla/ego_vehicle/waypoints  nav_msgs/Path (transient local)
+outputs:
+  ~/objects (importance_msgs/ObjectImportanceArray), ~/markers (MarkerArray),
+  ~/ego_plan (nav_msgs/Path), /diagnostics
+"""
+EPILOG = """\
+ROS arguments go after --ros-args, e.g.
+  estimator --ros-args --params-file config/estimator.yaml -p use_sim_time:=true
+every parameter, its unit and default: config/estimator.yaml (share/importance_node/config)
+"""
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="estimator",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    return parser.parse_args(remove_ros_args(argv)[1:])
 
 
 def main(args: list[str] | None = None) -> int:
@@ -14,7 +43,9 @@ def main(args: list[str] | None = None) -> int:
 
     :return: 0 on a normal stop, 2 when the parameters are invalid at start.
     """
-    rclpy.init(args=args)
+    argv = list(sys.argv if args is None else ["estimator", *args])
+    _parse(argv)  # --help, or an error for stray non-ROS arguments
+    rclpy.init(args=argv)
     # Imported after init so that ``--ros-args`` errors surface first and fast.
     from importance_node.ros.node import EstimatorNode
 
