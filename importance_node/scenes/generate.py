@@ -87,6 +87,10 @@ class Episode:
     routes: list[Path]
     additional: list[Path]
     log: ego_mod.EgoLog = field(default_factory=ego_mod.EgoLog.empty)
+    checkpoints: dict[int, Path] = field(default_factory=dict)  # log step -> saved state
+
+
+CHECKPOINT_STEPS = 200  # pass 1 saves a state every 10 s of the ego's drive
 
 
 def _steps(seconds: float) -> int:
@@ -106,21 +110,35 @@ def _start(ep: Episode, settings: SceneSettings) -> None:
     raise SceneError(f"episode {ep.index}: the ego could not enter the network in 60 s")
 
 
-def _log_drive(ep: Episode, settings: SceneSettings) -> None:
+def _log_drive(ep: Episode, settings: SceneSettings, work: Path) -> None:
+    """Pass 1: log the ego's drive, saving a checkpoint state every 10 s of it."""
     _start(ep, settings)
     limit = _steps(settings.episode_s)
     while sim.ego_present() and len(ep.log.times) < limit:
+        i = len(ep.log.times)
+        if i % CHECKPOINT_STEPS == 0:
+            ep.checkpoints[i] = work / f"episode{ep.index}" / f"checkpoint{i}.xml"
+            sim.save_state(ep.checkpoints[i])
         ep.log.record()
         sim.step()
 
 
 def _clip_frames(ep: Episode, k: int, settings: SceneSettings, state: Path) -> list[Frame]:
-    """Re-simulate to log step ``k``, recording frames; save the state at ``k``."""
-    _start(ep, settings)
+    """Re-simulate to log step ``k``, recording frames; save the state at ``k``.
+
+    The run resumes from the last pass-1 checkpoint before the recorded window: a fresh
+    start from a saved state continues exactly like the run that saved it. (Saving a state
+    does perturb the saving run's own continuation slightly in SUMO 1.28, so pass 1 saves
+    its checkpoints always at the same steps and the logged drive is the reference.)
+
+    :raises SceneError: when the resumed run does not reproduce the logged drive.
+    """
     first = k - _steps(settings.record_s)
+    i0 = max(i for i in ep.checkpoints if i <= first)
+    sim.start(ep.net, ep.routes, ep.additional, ep.seed, state=ep.checkpoints[i0])
     lidar_parity = k % 2
     frames: list[Frame] = []
-    for i in range(k + 1):
+    for i in range(i0, k + 1):
         if i >= first:
             e = sim.vehicle_state(EGO_ID)
             actors = sim.actors_near(e.x, e.y, settings.objects_radius)
@@ -243,7 +261,7 @@ def generate_scenes(
                 if len(records) >= count:
                     break
                 ep = _episode(e, seed, net, demand, work)
-                _log_drive(ep, settings)
+                _log_drive(ep, settings, work)
                 cands = ego_mod.candidates(ep.log, settings.record_s, settings.horizon_s)
                 limit = min(settings.clips_per_episode, count - len(records))
                 gap = _steps(settings.min_clip_gap_s)

@@ -99,9 +99,11 @@ def start(
     # Conflicts are measured by the labeller, so overlapping vehicles must not be teleported.
     cmd += ["--collision.action", "none", "--time-to-teleport", "-1"]
     cmd += ["--default.carfollowmodel", "IDM", "--default.speeddev", "0"]
-    # Saved states must hold the RNGs and the pedestrians; pedestrians must not dawdle.
+    # Saved states must hold the RNGs, the pedestrians and full-precision positions (the
+    # default 2 decimals make a restored run drift by millimetres, growing chaotically);
+    # pedestrians must not dawdle.
     cmd += ["--lanechange.duration", "2.0", "--save-state.rng", "--save-state.transportables"]
-    cmd += ["--pedestrian.striping.dawdling", "0"]
+    cmd += ["--pedestrian.striping.dawdling", "0", "--save-state.precision", "17"]
     _last_start[:] = cmd
     if state is not None:
         cmd += ["--load-state", str(state)]

@@ -109,7 +109,14 @@ def run(args: argparse.Namespace) -> int:
         )
         t0 = time.perf_counter()
         records = generate_scenes(
-            args.out, args.seed, args.count, network, demand, lidar, settings
+            args.out,
+            args.seed,
+            args.count,
+            network,
+            demand,
+            lidar,
+            settings,
+            log=lambda line: print(line, flush=True),
         )
     except (NetworkError, SceneError, ValueError, FileExistsError) as exc:
         print(f"importance scenes generate: error: {exc}", file=sys.stderr)
