@@ -1,0 +1,1 @@
+"""HOIST-like driving scenes from SUMO: simulated LiDAR, bags and counterfactual labels."""
