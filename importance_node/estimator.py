@@ -222,13 +222,13 @@ class ImportanceEstimator:
 
 
 def _explanation(raw: RawScores, j: int) -> Explanation:
-    def opt(a: FloatArray) -> FloatArray | None:
-        return None if np.isnan(a).any() else a
-
+    # The arrays hold NaN rows exactly where there is no removal row / no conflict.
+    has_plan = not np.isnan(raw.removal_raw[j])
+    hit = 0 <= raw.conflict_index[j] < raw.plan.shape[0]
     return Explanation(
-        removal_plan=opt(raw.removal_plans[j]),
-        object_trajectory=opt(raw.object_traj[j]),
-        ego_trajectory=opt(raw.ego_traj[j]),
+        removal_plan=raw.removal_plans[j] if has_plan else None,
+        object_trajectory=raw.object_traj[j] if hit else None,
+        ego_trajectory=raw.ego_traj[j] if hit else None,
     )
 
 

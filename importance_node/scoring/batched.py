@@ -33,9 +33,10 @@ def removal_batch(
     if rc.ground_points:
         obj, pt = box_membership(points, boxes, rc.margin, rc.grid_cell)
     else:
-        above = torch.nonzero(points[:, 2] > config.planner.ground_clearance).flatten()
-        obj, pt = box_membership(points[above], boxes, rc.margin, rc.grid_cell)
-        pt = above[pt]
+        z = scene.points[:, 2]
+        above = np.flatnonzero(z > config.planner.ground_clearance)
+        obj, pt = box_membership(as_t(scene.points[above]), boxes, rc.margin, rc.grid_cell)
+        pt = torch.from_numpy(above).to(device)[pt]
     n_obj = boxes.shape[0]
     counts = torch.bincount(obj, minlength=n_obj)
     visible = counts >= rc.min_points if rc.enabled else torch.zeros_like(counts, dtype=torch.bool)
