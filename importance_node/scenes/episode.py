@@ -17,7 +17,7 @@ import numpy.typing as npt
 from importance_node.scenes import ego as ego_mod
 from importance_node.scenes import sim
 from importance_node.scenes.demand import ACTOR_TYPES, DemandOptions, build_demand
-from importance_node.scenes.recording import Frame
+from importance_node.scenes.messages import Frame
 from importance_node.scenes.sim import EGO_ID, STEP_S, SceneError
 
 

@@ -44,8 +44,9 @@ from importance_node.scenes.index import (
 )
 from importance_node.scenes.labels import Tracked, all_rollouts
 from importance_node.scenes.lidar import LidarConfig, LidarModel
+from importance_node.scenes.messages import Frame
 from importance_node.scenes.network import NetworkOptions, prepare_network
-from importance_node.scenes.recording import Frame, scan, write_bag
+from importance_node.scenes.recording import scan, write_bag
 from importance_node.scenes.sim import ActorState, SceneError
 
 
