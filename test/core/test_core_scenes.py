@@ -106,3 +106,27 @@ def test_history_gives_velocity_when_the_source_has_none():
         result = est.step(tick)
     assert math.isnan(ImportanceEstimator().step(tick).scores[0].perturbation_raw)
     assert result.scores[0].conflict_index >= 0  # the cutter again, from its history
+
+
+def test_history_velocity_is_ground_velocity_while_the_ego_moves_and_turns():
+    """A parked car seen from a moving, turning ego has zero velocity from its history."""
+    est = ImportanceEstimator()
+    parked_world = np.array([30.0, 10.0])
+    for k in range(5):
+        pose = np.array([1.0 * k, 0.2 * k, 0.05 * k])  # ego driving and turning left
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        d = parked_world - pose[:2]
+        local = (c * d[0] + s * d[1], -s * d[0] + c * d[1])
+        actor = scenes.Actor("p", float(local[0]), float(local[1]), velocity=None)
+        tick = scenes.make_tick([actor], stamp_ns=10**9 + k * 10**8, seed=k)
+        tick = type(tick)(tick.stamp_ns, tick.points,
+                          type(tick.ego)(pose, 10.0), tick.objects)  # fmt: skip
+        result = est.step(tick)
+    score = result.scores[0]
+    assert not math.isnan(score.perturbation_raw)  # velocity known from the history
+    given = type(tick.objects)(tick.objects.ids, tick.objects.classes, tick.objects.boxes,
+                               np.zeros((1, 2)))  # fmt: skip
+    explicit = ImportanceEstimator().step(type(tick)(tick.stamp_ns, tick.points, tick.ego, given))
+    assert abs(explicit.scores[0].perturbation_raw - score.perturbation_raw) < 1e-9
+    vel = est.histories.velocity("p")
+    assert vel is not None and np.allclose(vel, 0.0, atol=1e-9)
