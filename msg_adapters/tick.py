@@ -66,12 +66,14 @@ def frame_graph(odom: Any, config: TickConfig) -> FrameGraph:
     ego_frame = config.ego_frame or odom.child_frame_id
     if not ego_frame:
         raise InvalidInputError("odometry has an empty child_frame_id and ego_frame is unset")
+    # The odometry's child frame *is* the ego frame, whatever name the outputs use.
+    aliases = (*config.ego_frame_aliases, odom.child_frame_id)
     return FrameGraph(
         ego_frame=ego_frame,
         world_frame=odom.header.frame_id,
         world_to_ego=world_to_ego(ego_state_from_odometry(odom)),
         sensors={config.lidar_frame: config.lidar_mount},
-        aliases=config.ego_frame_aliases,
+        aliases=tuple(a for a in aliases if a),
     )
 
 

@@ -107,8 +107,12 @@ def test_cloud_in_unknown_frame_and_missing_ego_frame_raise() -> None:
 def test_configured_mount_and_ego_frame_name() -> None:
     mount = RigidTransform.from_xyz_rpy([1.5, 0.0, 1.8], [0.0, 0.0, math.pi])
     config = TickConfig(lidar_frame="top_lidar", lidar_mount=mount, ego_frame="base_link")
-    tick = prepare_tick(_cloud("top_lidar"), None, ODOM, None, config).tick
-    np.testing.assert_allclose(tick.points[0, :3], [-18.5, 0.0, -0.1], atol=1e-5)
+    prepared = prepare_tick(_cloud("top_lidar"), None, ODOM, None, config)
+    np.testing.assert_allclose(prepared.tick.points[0, :3], [-18.5, 0.0, -0.1], atol=1e-5)
+    assert prepared.ego_frame == "base_link"
+    # The odometry's child frame stays a name of the ego frame.
+    in_child = prepare_tick(_cloud("ego_vehicle"), None, ODOM, None, config).tick
+    np.testing.assert_allclose(in_child.points[0, :3], [20.0, 0.0, -1.9], atol=1e-6)
 
 
 def _score(ident: str, importance: float, important: bool, cause: Cause) -> ObjectScore:

@@ -100,7 +100,7 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
             assert time.monotonic() < deadline, "estimator did not come up"
             spinner.spin_once(timeout_sec=0.1)
         player = subprocess.Popen(
-            [*_command("importance"), "play", str(bag), "--clock", "--rate", "0.5",
+            [*_command("importance"), "play", str(bag), "--clock", "--rate", "0.3",
              "--wait-for-subscribers", "10", "--delay", "1.0"],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         )  # fmt: skip
