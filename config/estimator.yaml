@@ -28,6 +28,7 @@
     seed: 0  # seed of every tick
     estimator:
       device: "cpu"  # torch device (cpu, cuda, cuda:0)
+      torch_threads: 1  # torch intra-op threads set by the estimator; 0 = leave torch's
       threshold: 0.5  # [0..1] importance at or above which an object is important
       planner:
         kind: "idm"  # idm | torchscript

@@ -56,7 +56,8 @@ def measure(
     torch.set_num_threads(threads)
     ticks = [random_tick(1000 + s, n_objects=objects, n_points=points) for s in range(scenes)]
     cls = ReferenceEstimator if implementation == "reference" else ImportanceEstimator
-    est = cls(config or EstimatorConfig())
+    base = config or EstimatorConfig()
+    est = cls(base.replace_flat(torch_threads=threads))
     for k in range(warmup):
         est.step(ticks[k % scenes])
     wall, cpu = [], []

@@ -90,6 +90,9 @@ class ImportanceEstimator:
         if self.config.device.startswith("cuda") and not torch.cuda.is_available():
             raise ValueError(f"device: {self.config.device!r} requested but CUDA is not available")
         self.device = torch.device(self.config.device)
+        if self.config.torch_threads > 0:
+            # Process-wide: the estimator is the torch user of the node's process.
+            torch.set_num_threads(self.config.torch_threads)
         self.timer = timer
         self.planner: Planner = make_planner(self.config)
         self.histories = ObjectHistories(self.config.history)

@@ -244,9 +244,15 @@ class InputConfig:
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    """The whole estimator configuration; see the module docstring for ablations."""
+    """The whole estimator configuration; see the module docstring for ablations.
+
+    ``torch_threads``: torch intra-op threads set when an estimator is built (0 leaves
+    torch's setting). The batched tensors are small, so one thread is fastest; more
+    threads only add synchronisation, badly so on a busy machine (``importance bench``).
+    """
 
     device: str = "cpu"
+    torch_threads: int = 1
     threshold: float = 0.5
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     removal: RemovalConfig = field(default_factory=RemovalConfig)
@@ -259,6 +265,10 @@ class EstimatorConfig:
     def __post_init__(self) -> None:
         if not (self.device == "cpu" or self.device.startswith("cuda")):
             raise ValueError(f"device must be 'cpu' or 'cuda[:N]', got {self.device!r}")
+        if self.torch_threads < 0:
+            raise ValueError(
+                f"torch_threads must be >= 0 (0: leave torch's), got {self.torch_threads}"
+            )
         if not (math.isfinite(self.threshold) and 0.0 <= self.threshold <= 1.0):
             raise ValueError(f"threshold must be in [0, 1], got {self.threshold!r}")
 

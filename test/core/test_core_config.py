@@ -49,6 +49,7 @@ def test_partial_flat_dict_and_replace_flat():
         ("pedestrian.classes", ["truck"], "pedestrian.classes"),
         ("threshold", 1.5, "threshold"),
         ("device", "tpu", "device"),
+        ("torch_threads", -1, "torch_threads"),
         ("planner.kind", "torchscript", "planner.model_path"),
         ("no.such_key", 1, "no.such_key"),
     ],
