@@ -4,9 +4,11 @@ Live normalization (:class:`~importance_node.core.config.NormalizationConfig`) m
 scores to [0, 1] with fixed constants. Fitting them on a calibration set as the paper
 normalizes its test set (``removal_max`` = max raw removal score, ``perturbation_min/max``
 = min/max raw perturbation score, over the labelled objects at their annotation frames)
-makes the live scores equal the paper's pooled scores on that set. The threshold is then
-the one maximizing F1 of the live importance (second replay with the fitted constants),
-placed midway to the next lower score so float rounding cannot flip a decision.
+makes the live scores equal the paper's pooled scores on that set. Because one outlier
+removal score then squeezes all others towards 0, ``removal_max`` is also tried at lower
+quantiles and the candidate with the best AP of the live importance on the calibration set
+is kept. The threshold is the one maximizing F1 of that live importance, placed midway to
+the next lower score so float rounding cannot flip a decision.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from importance_node.evaluation.replay import ReplaySettings
 from importance_node.evaluation.tables import FULL
 
 SCENES_COMMENT = "calibrated on scenes:"
+QUANTILES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
 
 
 @dataclass(frozen=True)
@@ -37,11 +40,19 @@ class Calibration:
     f1: float
     n: int
     failures: list[str]
+    quantile: float = 1.0
+    candidates: tuple[tuple[float, float, float], ...] = ()  # (quantile, removal_max, AP)
 
 
-def fit_constants(records: list[ObjectRecord], base: EstimatorConfig) -> dict[str, float]:
+def fit_constants(
+    records: list[ObjectRecord], base: EstimatorConfig, quantile: float = 1.0
+) -> dict[str, float]:
     """``normalization.*`` constants from the raw scores (base values kept when the data
-    cannot determine one, e.g. no object with LiDAR points)."""
+    cannot determine one, e.g. no object with LiDAR points).
+
+    :param quantile: ``removal_max`` = this quantile of the positive removal scores; 1.0 is
+        the paper's max, lower values keep one outlier from compressing all others.
+    """
     flat = base.to_flat()
     rs = np.array([r.removal_raw for r in records], dtype=np.float64)
     vs = np.array([r.perturbation_raw for r in records], dtype=np.float64)
@@ -49,7 +60,7 @@ def fit_constants(records: list[ObjectRecord], base: EstimatorConfig) -> dict[st
     values = {k: float(flat[k]) for k in ("normalization.removal_max",  # type: ignore[arg-type]
               "normalization.perturbation_min", "normalization.perturbation_max")}  # fmt: skip
     if rs.size and rs.max() > 0:
-        values["normalization.removal_max"] = float(rs.max())
+        values["normalization.removal_max"] = float(np.quantile(rs[rs > 0], quantile))
     if vs.size and vs.max() > vs.min():
         values["normalization.perturbation_min"] = float(vs.min())
         values["normalization.perturbation_max"] = float(vs.max())
@@ -71,8 +82,12 @@ def calibrate(
     workers: int = 1,
     stream: TextIO | None = None,
     settings: ReplaySettings | None = None,
+    quantiles: tuple[float, ...] = QUANTILES,
 ) -> Calibration:
-    """Two replays of the full method: raw scores -> constants; live importance -> threshold.
+    """A replay for the raw scores, then one per ``removal_max`` candidate (quantiles of
+    the removal scores, :func:`fit_constants`); the candidate whose live importance has
+    the best AP on the calibration set wins (ties: the larger quantile, i.e. closer to the
+    paper), and its F1-maximizing threshold is taken.
 
     :raises ValueError: when no scene could be replayed or nothing is labelled important.
     """
@@ -80,24 +95,34 @@ def calibrate(
     records = first.records.get(FULL, [])
     if not records:
         raise ValueError("no labelled objects could be replayed; see the failures above")
-    values = fit_constants(records, base)
-    fitted = base.replace_flat(values)
-    second = evaluate_offline(paths, fitted, (FULL,), workers, False, settings, stream)
-    live = second.records.get(FULL, [])
+    failures = list(first.failures)
+    tried: list[tuple[float, float, float]] = []
+    best: tuple[float, float, dict[str, float], list[ObjectRecord], list[str]] | None = None
+    for q in sorted(set(quantiles), reverse=True):
+        values = fit_constants(records, base, q)
+        run = evaluate_offline(paths, base.replace_flat(values), (FULL,), workers, False,
+                               settings, stream)  # fmt: skip
+        failures += run.failures
+        live = run.records.get(FULL, [])
+        ap = compute_scores(labels_of(live), ours_live(live)).ap if live else float("nan")
+        tried.append((q, values["normalization.removal_max"], ap))
+        if best is None or ap > best[0]:
+            best = (ap, q, values, live, run.scenes)
+    assert best is not None  # quantiles is never empty
+    _, q, values, live, scenes = best
     y_true, score = labels_of(live), ours_live(live)
     values["threshold"] = min(1.0, max(0.0, f1_threshold(y_true, score)))
-    final = fitted.replace_flat({"threshold": values["threshold"]})
+    final = base.replace_flat(values)
     f1 = compute_scores(y_true, score).f1
-    return Calibration(
-        final, values, second.scenes, f1, len(live), first.failures + second.failures
-    )
+    return Calibration(final, values, scenes, f1, len(live), failures, q, tuple(tried))
 
 
 def write_calibration(calibration: Calibration, path: Path, node: str = NODE_NAME) -> Path:
     """The fitted keys as a ``--params-file`` YAML naming the calibration scenes."""
     comment = "\n".join([
         "Live normalization constants and importance threshold fitted by 'importance calibrate'",
-        f"on {calibration.n} labelled objects; OT-F1 on that set {calibration.f1:.3f}.",
+        f"on {calibration.n} labelled objects; OT-F1 on that set {calibration.f1:.3f};",
+        f"removal_max = the {calibration.quantile:g} quantile of the positive removal scores.",
         "Evaluate on other scenes: 'importance eval' warns about any scene listed here.",
         f"{SCENES_COMMENT} {' '.join(calibration.scenes)}",
     ])  # fmt: skip
@@ -125,6 +150,9 @@ def overlap_warning(path: Path | None, scenes: list[str]) -> str | None:
 
 def describe(calibration: Calibration) -> str:
     lines = [f"{k} = {v:.6g}" for k, v in sorted(calibration.values.items())]
+    lines += [f"  candidate quantile {q:g}: removal_max {m:.4g}, live AP {ap:.3f}"
+              for q, m, ap in calibration.candidates]  # fmt: skip
+    lines.append(f"removal_max from the {calibration.quantile:g} quantile (best live AP)")
     lines.append(f"OT-F1 of the live importance on the calibration set: {calibration.f1:.3f} "
                  f"({calibration.n} objects, {len(calibration.scenes)} scenes)")  # fmt: skip
     if math.isnan(calibration.f1):

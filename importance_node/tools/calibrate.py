@@ -11,7 +11,12 @@ import os
 import sys
 from pathlib import Path
 
-from importance_node.evaluation.calibrate import calibrate, describe, write_calibration
+from importance_node.evaluation.calibrate import (
+    QUANTILES,
+    calibrate,
+    describe,
+    write_calibration,
+)
 from importance_node.evaluation.params import NODE_NAME, node_values
 from importance_node.evaluation.replay import ReplaySettings
 from importance_node.ros.parameters import estimator_config
@@ -42,6 +47,14 @@ def register(parser: argparse.ArgumentParser) -> None:
         default=os.cpu_count() or 1,
         help="worker processes for the replays",
     )
+    parser.add_argument(
+        "--removal-quantiles",
+        type=float,
+        nargs="+",
+        default=list(QUANTILES),
+        help="candidate quantiles of the removal scores for normalization.removal_max "
+        "(1.0 = the paper's max); the best live AP on the calibration set wins",
+    )
     parser.set_defaults(func=run)  # fmt: skip
 
 
@@ -53,7 +66,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"cannot use --params-file: {err}", file=sys.stderr)
         return 2
     try:
-        result = calibrate(args.paths, base, max(1, args.jobs), settings=settings)
+        if not all(0.0 < q <= 1.0 for q in args.removal_quantiles):
+            raise ValueError("--removal-quantiles must be in (0, 1]")
+        result = calibrate(
+            args.paths, base, max(1, args.jobs), None, settings, tuple(args.removal_quantiles)
+        )
     except ValueError as err:
         print(f"calibration failed: {err}", file=sys.stderr)
         return 1

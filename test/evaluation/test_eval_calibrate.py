@@ -19,7 +19,18 @@ def test_f1_threshold_is_midway_below_the_optimum():
 
 def test_calibrate_writes_loadable_params(scene_bag, tmp_path, capsys):
     out = tmp_path / "calibration.yaml"
-    assert main(["calibrate", str(scene_bag), "--out", str(out), "-j", "1"]) == 0
+    argv = [
+        "calibrate",
+        str(scene_bag),
+        "--out",
+        str(out),
+        "-j",
+        "1",
+        "--removal-quantiles",
+        "1",
+        "0.5",
+    ]
+    assert main(argv) == 0
     tree = yaml.safe_load(out.read_text())
     params = tree[NODE_NAME]["ros__parameters"]
     assert set(params) == {"estimator"}
