@@ -50,7 +50,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--params-file", type=Path, action="append",
                    help="node parameter YAMLs (default: config/estimator.yaml and "
                    "config/calibration.yaml where they exist)")  # fmt: skip
-    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    p.add_argument("--rate", type=float, default=0.5,
+                   help="playback speed factor (default 0.5: headroom so a loaded machine "
+                   "does not make the node drop sweeps)")  # fmt: skip
     p.add_argument("--jobs", "-j", type=int, default=os.cpu_count() or 1,
                    help="worker processes for the offline replay")  # fmt: skip
     p.add_argument("--no-ablations", action="store_true", help="skip the ablation replays")
