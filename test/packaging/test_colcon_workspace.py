@@ -84,7 +84,7 @@ def test_installed_estimator_runs_from_sourced_workspace(workspace: Path) -> Non
     run = _bash(
         "source install/setup.bash"
         " && install/importance_node/lib/importance_node/estimator --help"
-        " && python3 -c 'import importance_node, importance_msgs.msg;"
+        f" && {VENV_BIN}/python -c 'import importance_node, importance_msgs.msg;"
         " print(importance_node.__file__)'",
         workspace,
         _sourced_env(workspace),
