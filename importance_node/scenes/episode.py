@@ -2,8 +2,8 @@
 
 Pass 1 warms the traffic up, inserts the ego and logs its drive, saving a checkpoint
 state every 10 s. Each chosen clip then resumes from the last checkpoint before its
-recorded window (a fresh SUMO start from a full-precision state continues exactly like
-the run that saved it), records the window and saves the state of its annotation frame.
+recorded window (or, if that does not reproduce the logged drive exactly, re-runs from
+the start), records the window and saves the state of its annotation frame.
 """
 
 from __future__ import annotations
@@ -105,32 +105,46 @@ def log_drive(ep: Episode, settings: SceneSettings, work: Path) -> None:
 def clip_frames(ep: Episode, k: int, settings: SceneSettings, state: Path) -> list[Frame]:
     """Re-simulate to log step ``k``, recording frames; save the state at ``k``.
 
-    The run resumes from the last pass-1 checkpoint before the recorded window: a fresh
-    start from a saved state continues exactly like the run that saved it. (Saving a state
-    does perturb the saving run's own continuation slightly in SUMO 1.28, so pass 1 saves
-    its checkpoints always at the same steps and the logged drive is the reference.)
+    The run resumes from the last pass-1 checkpoint before the recorded window, which is
+    fast and nearly always exact. A few saved states do not capture everything (a fresh
+    start from them drifts within a second), so the ego pose of every recorded frame is
+    checked against the logged drive and, on any difference, the clip is re-simulated from
+    the start (SUMO is deterministic for a seed, and saving states does not perturb it).
 
-    :raises SceneError: when the resumed run does not reproduce the logged drive.
+    :raises SceneError: when neither run reproduces the logged drive.
     """
+    frames = _replay(ep, k, settings, from_checkpoint=True)
+    if frames is None:
+        frames = _replay(ep, k, settings, from_checkpoint=False)
+    if frames is None:
+        raise SceneError(f"episode {ep.index}: re-simulation did not reproduce the drive")
+    sim.save_state(state)
+    return frames
+
+
+def _replay(
+    ep: Episode, k: int, settings: SceneSettings, from_checkpoint: bool
+) -> list[Frame] | None:
     first = k - steps(settings.record_s)
-    i0 = max(i for i in ep.checkpoints if i <= first)
-    sim.start(ep.net, ep.routes, ep.additional, ep.seed, state=ep.checkpoints[i0])
-    lidar_parity = k % 2
+    if from_checkpoint:
+        i0 = max(i for i in ep.checkpoints if i <= first)
+        sim.start(ep.net, ep.routes, ep.additional, ep.seed, state=ep.checkpoints[i0])
+    else:
+        i0 = 0
+        start_episode(ep, settings)
     frames: list[Frame] = []
     for i in range(i0, k + 1):
         if i >= first:
             e = sim.vehicle_state(EGO_ID)
+            x, y, _ = ep.log.poses[i]
+            if abs(e.x - x) > 1e-9 or abs(e.y - y) > 1e-9:
+                return None
             actors = sim.actors_near(e.x, e.y, settings.objects_radius)
             stamp = round(sim.time_s() * 1e9)
-            frames.append(Frame(stamp, e, tuple(actors), i % 2 == lidar_parity))
+            frames.append(Frame(stamp, e, tuple(actors), i % 2 == k % 2))
         if i < k:
             sim.step()
-    x, y, _yaw = ep.log.poses[k]
-    e = frames[-1].ego
-    if abs(e.x - x) > 1e-6 or abs(e.y - y) > 1e-6 or abs(sim.time_s() - ep.log.times[k]) > 1e-9:
-        raise SceneError(f"episode {ep.index}: re-simulation did not reproduce the drive")
-    sim.save_state(state)
-    return frames
+    return frames if abs(sim.time_s() - ep.log.times[k]) < 1e-9 else None
 
 
 def route_near(log: ego_mod.EgoLog, k: int, back_m: float = 20.0) -> npt.NDArray[np.float64]:
