@@ -89,13 +89,16 @@ def write_bag(
     """
     if path.exists():
         raise FileExistsError(f"bag {path} already exists")
-    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
-    shutil.rmtree(tmp, ignore_errors=True)
+    # The bag is built as <parent>/.partial-<pid>/<name>/ so that its storage file already
+    # has its final name (rosbags names it after the folder), then renamed into place.
+    staging = path.parent / f".partial-{os.getpid()}"
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
     try:
-        _write(tmp, frames, sweeps, route, BagWriter(ids, min_hits, mount_height))
-        os.replace(tmp, path)
+        _write(staging / path.name, frames, sweeps, route, BagWriter(ids, min_hits, mount_height))
+        os.replace(staging / path.name, path)
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        shutil.rmtree(staging, ignore_errors=True)
 
 
 def _write(

@@ -138,8 +138,9 @@ def test_odometry_and_objects_are_consistent_with_the_cloud(scenes):
 
 def test_every_message_decodes_with_the_mcap_reader(scenes):
     (out, records), _ = scenes
-    files = list((out / records[0].scene).glob("*.mcap"))
-    assert len(files) == 1
+    files = list((out / records[0].scene).iterdir())
+    assert sorted(f.name for f in files) == sorted(["metadata.yaml", f"{records[0].scene}.mcap"])
+    files = [f for f in files if f.suffix == ".mcap"]
     n_rosbags = len(_messages(out / records[0].scene))
     with files[0].open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
