@@ -174,7 +174,8 @@ def select_clips(
     while len(chosen) < limit and pool:
         total = sum(counts.values()) + 1
         deficit = {m: TARGET_SHARE[m] * total - counts.get(m, 0) for m in MANEUVERS}
-        available = sorted({m for m in pool.values()}, key=lambda m: -deficit[m])
+        # ties broken by the fixed manoeuvre order (never by set order, which varies by run)
+        available = sorted(set(pool.values()), key=lambda m: (-deficit[m], MANEUVERS.index(m)))
         if deficit[available[0]] <= -1.0 and available[0] == "straight":
             break
         wanted = available[0]

@@ -1,6 +1,9 @@
 """End-to-end scene generation with small settings: bags, labels, index, errors."""
 
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -57,9 +60,20 @@ def _generate(out: Path, seed: int = 5):
 
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
+    """The same small scene generated here and in a fresh interpreter with another hash
+    seed (so that nothing may depend on set or dict-of-str iteration order)."""
     a = tmp_path_factory.mktemp("a")
     b = tmp_path_factory.mktemp("b")
-    return (a, _generate(a)), (b, _generate(b))
+    rec_a = _generate(a)
+    code = (
+        "import runpy, sys, pathlib; "
+        "runpy.run_path(sys.argv[1])['_generate'](pathlib.Path(sys.argv[2]))"
+    )
+    env = {**os.environ, "PYTHONHASHSEED": "12345"}
+    subprocess.run(
+        [sys.executable, "-c", code, __file__, str(b)], env=env, check=True, timeout=300
+    )
+    return (a, rec_a), (b, read_index(b / "index.csv"))
 
 
 def _messages(bag: Path):

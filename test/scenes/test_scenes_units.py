@@ -2,6 +2,9 @@
 
 import itertools
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -125,3 +128,23 @@ def test_network_options_and_check(tmp_path):
     no_roads.write_text('<net><edge id="s"><lane id="s_0" allow="pedestrian"/></edge></net>')
     with pytest.raises(NetworkError, match="no lane"):
         check_network(no_roads)
+
+
+def test_clip_selection_does_not_depend_on_the_hash_seed():
+    code = (
+        "import numpy as np; from importance_node.scenes.ego import select_clips; "
+        "c = {k: m for k, m in zip(range(0, 600, 10), "
+        "['turn', 'yield_pedestrian', 'lane_change', 'intersection'] * 15)}; "
+        "print(select_clips(c, {}, 4, np.random.default_rng(0), 20))"
+    )
+    outputs = {
+        subprocess.run(
+            [sys.executable, "-c", code],
+            env={**os.environ, "PYTHONHASHSEED": str(h)},
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        for h in range(1, 9)
+    }
+    assert len(outputs) == 1
