@@ -8,12 +8,12 @@ rosbag2_bagfile_information:
   - duration:
       nanoseconds: 1600000000
     message_count: 134
-    path: .scene_1_004.partial-22457.mcap
+    path: scene_1_004.mcap
     starting_time:
       nanoseconds_since_epoch: 105950000000
   message_count: 134
   relative_file_paths:
-  - .scene_1_004.partial-22457.mcap
+  - scene_1_004.mcap
   ros_distro: rosbags
   starting_time:
     nanoseconds_since_epoch: 105950000000

@@ -8,15 +8,15 @@ rosbag2_bagfile_information:
   - duration:
       nanoseconds: 1600000000
     message_count: 134
-    path: .scene_1_010.partial-22457.mcap
+    path: scene_1_010.mcap
     starting_time:
-      nanoseconds_since_epoch: 131950000000
+      nanoseconds_since_epoch: 157450000000
   message_count: 134
   relative_file_paths:
-  - .scene_1_010.partial-22457.mcap
+  - scene_1_010.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 131950000000
+    nanoseconds_since_epoch: 157450000000
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 33
