@@ -50,6 +50,9 @@ from importance_node.scenes.recording import scan, write_bag
 from importance_node.scenes.sim import ActorState, SceneError
 
 
+__all__ = ["SceneSettings", "generate_scenes", "label_frame"]
+
+
 def label_frame(
     state: Path,
     ego: ActorState,

@@ -148,3 +148,13 @@ def test_clip_selection_does_not_depend_on_the_hash_seed():
         for h in range(1, 9)
     }
     assert len(outputs) == 1
+
+
+def test_ground_truth_code_does_not_import_the_estimator():
+    code = (
+        "import sys, importance_node.scenes.generate, importance_node.tools.scenes; "
+        "bad = [m for m in sys.modules if m.startswith(('importance_node.estimator', "
+        "'importance_node.planner', 'importance_node.scoring'))]; print(bad)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
