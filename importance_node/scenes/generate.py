@@ -49,7 +49,6 @@ from importance_node.scenes.network import NetworkOptions, prepare_network
 from importance_node.scenes.recording import scan, write_bag
 from importance_node.scenes.sim import ActorState, SceneError
 
-
 __all__ = ["SceneSettings", "generate_scenes", "label_frame"]
 
 
