@@ -142,10 +142,10 @@ def _write(
 
 
 def _yaw_rate(frames: Sequence[Frame], i: int) -> float:
-    """Backward-difference yaw rate [rad/s] (0 for the first frame)."""
-    if i == 0:
+    """Backward-difference yaw rate [rad/s]; forward difference for the first frame."""
+    if len(frames) < 2:
         return 0.0
-    a, b = frames[i - 1], frames[i]
+    a, b = (frames[0], frames[1]) if i == 0 else (frames[i - 1], frames[i])
     dt = (b.stamp_ns - a.stamp_ns) * 1e-9
     dyaw = math.atan2(math.sin(b.ego.yaw - a.ego.yaw), math.cos(b.ego.yaw - a.ego.yaw))
     return dyaw / dt if dt > 0 else 0.0

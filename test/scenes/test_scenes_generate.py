@@ -224,3 +224,20 @@ def test_stats_and_refusing_a_seed_already_in_the_folder(scenes, capsys):
     with pytest.raises(FileExistsError, match="seed 5"):
         _generate(out)
     assert sorted(p.name for p in out.iterdir()) == before
+
+
+def test_odometry_twist_matches_the_pose_track(scenes):
+    (out, records), _ = scenes
+    with AnyReader([out / records[0].scene], default_typestore=typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic == "/carla/ego_vehicle/odometry"]
+        odom = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conns)]
+    yaw = np.unwrap(
+        [2.0 * math.atan2(o.pose.pose.orientation.z, o.pose.pose.orientation.w) for o in odom]
+    )
+    rates = np.array([o.twist.twist.angular.z for o in odom])
+    np.testing.assert_allclose(rates[1:], np.diff(yaw) / 0.05, atol=1e-6)
+    assert rates[0] == pytest.approx(rates[1])
+    xy = np.array([[o.pose.pose.position.x, o.pose.pose.position.y] for o in odom])
+    speed = np.array([o.twist.twist.linear.x for o in odom])
+    step = np.linalg.norm(np.diff(xy, axis=0), axis=1) / 0.05
+    assert np.all(np.abs(step - speed[1:]) < 0.5)  # SUMO moves by the new speed each step
