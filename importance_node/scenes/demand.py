@@ -98,14 +98,18 @@ def write_vtypes(path: Path) -> Path:
     return path
 
 
-def build_demand(net: Path, options: DemandOptions, workdir: Path, seed: int) -> list[Path]:
+def build_demand(
+    net: Path, options: DemandOptions, workdir: Path, seed: int
+) -> tuple[list[Path], list[str]]:
     """Route files for every road-user type with a non-zero density.
 
-    :returns: the route files (vTypes are written into them by duarouter).
+    :returns: the route files (vTypes are written into them by duarouter) and the types
+        for which the network has no route (e.g. pedestrians on a network without
+        sidewalks or footpaths); those are left out.
     :raises NetworkError: when the network gives no route for cars.
     """
     vtypes = write_vtypes(workdir / "vtypes.add.xml")
-    routes = []
+    routes, missing = [], []
     for k, (type_id, density) in enumerate(options.densities().items()):
         if density <= 0.0:
             continue
@@ -114,7 +118,9 @@ def build_demand(net: Path, options: DemandOptions, workdir: Path, seed: int) ->
             routes.append(out)
         elif type_id == "car":
             raise NetworkError(f"network {net} gives no car route (randomTrips found none)")
-    return routes
+        else:
+            missing.append(type_id)
+    return routes, missing
 
 
 def _random_trips(

@@ -8,6 +8,7 @@ the start), records the window and saves the state of its annotation frame.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -163,11 +164,21 @@ def route_near(log: ego_mod.EgoLog, k: int, back_m: float = 20.0) -> npt.NDArray
     return out
 
 
-def make_episode(e: int, seed: int, net: Path, demand: DemandOptions, work: Path) -> Episode:
+def make_episode(
+    e: int,
+    seed: int,
+    net: Path,
+    demand: DemandOptions,
+    work: Path,
+    log: Callable[[str], None] = print,
+) -> Episode:
+    """Episode ``e`` of ``seed``: its own demand seed, route files and ego vType."""
     ep_seed = (seed * 7919 + e * 104729) % (2**31 - 1)
     ep_dir = work / f"episode{e}"
     ep_dir.mkdir()
-    routes = build_demand(net, demand, ep_dir, ep_seed)
+    routes, missing = build_demand(net, demand, ep_dir, ep_seed)
+    if missing and e == 0:
+        log(f"note: {net.name} gives no route for {', '.join(missing)}; left out")
     ego_t = ACTOR_TYPES["ego"]
     ego_add = ep_dir / "ego.add.xml"
     ego_add.write_text(

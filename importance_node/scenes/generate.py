@@ -142,7 +142,7 @@ def generate_scenes(
             for e in range(episodes):
                 if len(records) >= count:
                     break
-                ep = make_episode(e, seed, net, demand, work)
+                ep = make_episode(e, seed, net, demand, work, log)
                 log_drive(ep, settings, work)
                 cands = ego_mod.candidates(ep.log, settings.record_s, settings.horizon_s)
                 limit = min(settings.clips_per_episode, count - len(records))

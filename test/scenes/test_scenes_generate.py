@@ -241,3 +241,40 @@ def test_odometry_twist_matches_the_pose_track(scenes):
     speed = np.array([o.twist.twist.linear.x for o in odom])
     step = np.linalg.norm(np.diff(xy, axis=0), axis=1) / 0.05
     assert np.all(np.abs(step - speed[1:]) < 0.5)  # SUMO moves by the new speed each step
+
+
+def test_given_network_file_without_sidewalks(tmp_path):
+    """A user's .net.xml (here: no footpaths at all) is used as given; road-user types
+    it has no route for are left out with a note."""
+    import subprocess as sp
+
+    from importance_node.scenes.network import sumo_binary
+
+    net = tmp_path / "plain.net.xml"
+    sp.run(
+        [
+            sumo_binary("netgenerate"),
+            "--grid",
+            "--grid.number",
+            "3",
+            "--grid.length",
+            "100",
+            "--default.lanenumber",
+            "2",
+            "--no-turnarounds",
+            "--default.disallow",
+            "pedestrian",
+            "-o",
+            str(net),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    notes: list[str] = []
+    out = tmp_path / "out"
+    records = generate_scenes(
+        out, 3, 1, NetworkOptions(net_file=net), DEMAND, LIDAR, SETTINGS, log=notes.append
+    )
+    assert records and records[0].network == "plain.net.xml"
+    assert any("no route for pedestrian" in n for n in notes)
+    assert records[0].pedestrians == 0 and (out / records[0].scene / "metadata.yaml").exists()
