@@ -133,6 +133,7 @@ def generate_scenes(
     if any(r.scene.startswith(f"scene_{seed}_") for r in earlier):
         raise FileExistsError(f"{out_dir} already holds scenes of seed {seed}")
     counts: dict[str, int] = {}
+    problems: list[str] = []
     episodes = settings.max_episodes or 3 * count + 2
     with tempfile.TemporaryDirectory(prefix="scenes-") as tmp:
         work = Path(tmp)
@@ -143,27 +144,37 @@ def generate_scenes(
                 if len(records) >= count:
                     break
                 ep = make_episode(e, seed, net, demand, work, log)
-                log_drive(ep, settings, work)
+                try:
+                    log_drive(ep, settings, work)
+                except SceneError as exc:  # e.g. the ego found no way into the traffic
+                    problems.append(str(exc))
+                    log(f"skipped episode {e}: {exc}")
+                    continue
                 cands = ego_mod.candidates(ep.log, settings.record_s, settings.horizon_s)
                 limit = min(settings.clips_per_episode, count - len(records))
                 gap = steps(settings.min_clip_gap_s)
                 rng = np.random.default_rng(ep.seed)
                 for k, maneuver in ego_mod.select_clips(cands, counts, limit, rng, gap):
                     t0 = time.perf_counter()
-                    rec = _make_scene(
-                        out_dir,
-                        ep,
-                        k,
-                        maneuver,
-                        len(records),
-                        network,
-                        model,
-                        settings,
-                        annotators,
-                        seed,
-                        work,
-                    )
-                    if rec is None:  # nobody near the ego: nothing to label
+                    try:
+                        rec = _make_scene(
+                            out_dir,
+                            ep,
+                            k,
+                            maneuver,
+                            len(records),
+                            network,
+                            model,
+                            settings,
+                            annotators,
+                            seed,
+                            work,
+                        )
+                    except SceneError as exc:  # this clip only; nothing of it was written
+                        problems.append(str(exc))
+                        log(f"skipped a {maneuver} clip of episode {e}: {exc}")
+                        rec = None
+                    if rec is None:  # unusable, or nobody near the ego to label
                         counts[maneuver] -= 1
                         continue
                     records.append(rec)
@@ -175,7 +186,8 @@ def generate_scenes(
         finally:
             sim.close()
     if not records:
-        raise SceneError(f"seed {seed} gave no usable clip in {episodes} episode(s)")
+        why = f" ({problems[-1]})" if problems else ""
+        raise SceneError(f"seed {seed} gave no usable clip in {episodes} episode(s){why}")
     if len(records) < count:
         log(f"only {len(records)} of {count} scenes found in {episodes} episodes")
     return records

@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from importance_node.scenes import sim
-from importance_node.scenes.sim import EGO_ID, STEP_S, ActorState
+from importance_node.scenes.sim import EGO_ID, STEP_S, ActorState, SceneError
 
 FloatArray = npt.NDArray[np.float64]
 HARD_DECEL = 8.0  # [m/s^2]
@@ -216,7 +216,10 @@ def all_rollouts(
     factual = roll(state_file, Variant("factual"), tracked, steps)
     out = []
     for v in plans:
-        r = roll(state_file, v, tracked, steps)
+        try:
+            r = roll(state_file, v, tracked, steps)
+        except (ts.TraCIException, ValueError) as exc:
+            raise SceneError(f"counterfactual {v.name} of {v.target or 'the ego'}: {exc}") from exc
         r.baseline = factual
         out.append(r)
     for t in tracked:

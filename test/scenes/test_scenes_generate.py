@@ -278,3 +278,11 @@ def test_given_network_file_without_sidewalks(tmp_path):
     assert records and records[0].network == "plain.net.xml"
     assert any("no route for pedestrian" in n for n in notes)
     assert records[0].pedestrians == 0 and (out / records[0].scene / "metadata.yaml").exists()
+
+
+def test_network_too_small_for_the_ego_route_clear_error_no_bag(tmp_path):
+    out = tmp_path / "out"
+    settings = SceneSettings(warmup_s=5.0, max_episodes=2, ego_route_min_m=5000.0)
+    with pytest.raises(SceneError, match="no car route long enough"):
+        generate_scenes(out, 4, 1, NETWORK, DEMAND, LIDAR, settings, log=lambda _: None)
+    assert not out.exists() or not any(out.iterdir())
