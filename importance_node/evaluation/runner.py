@@ -20,7 +20,7 @@ from typing import Any, TextIO
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.types import ImportanceResult, TickInput
 from importance_node.evaluation import cache
-from importance_node.evaluation.errors import LabelsMismatchError
+from importance_node.evaluation.errors import BagReadError, LabelsMismatchError
 from importance_node.evaluation.labels import SceneLabels, labels_path_for, read_labels
 from importance_node.evaluation.methods import ObjectRecord
 from importance_node.evaluation.records import scene_records
@@ -80,6 +80,8 @@ def run_job(job: Job) -> JobOutcome:
     start = time.perf_counter()
     key = None
     try:
+        if not job.bag.exists():
+            raise BagReadError(f"{job.bag}: no such bag folder")
         labels = load_scene_labels(job.bag)
         if job.cache is not None and not job.keep_frames:
             key = cache.job_key(job.bag, job.variant, job.config_flat, job.settings)

@@ -121,10 +121,11 @@ def test_unreadable_bag_is_named(tmp_path, capsys):
     labels_path_for(bag).write_text(
         "scene,annotation_stamp_ns,object_id,class,marks,annotators\nbroken,1,7,vehicle,3,5\n"
     )
-    code = main(["eval", str(bag), "--no-ablations", "-j", "1"])
+    code = main(["eval", str(bag), str(tmp_path / "absent"), "--no-ablations", "-j", "1"])
     out = capsys.readouterr()
     assert code == 1
     assert "BagReadError" in out.out and str(bag) in out.out
+    assert f"{tmp_path / 'absent'}: no such bag folder" in out.out
 
 
 def test_missing_object_and_bad_labels_are_named(scene_bag, tmp_path, capsys):
