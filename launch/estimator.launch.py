@@ -1,8 +1,12 @@
-"""Launch the importance estimator with the installed parameter file.
+"""Launch the importance estimator with the installed parameter and calibration files.
 
     ros2 launch importance_node estimator.launch.py use_sim_time:=true
     ros2 launch importance_node estimator.launch.py params_file:=/path/to/my.yaml \
         detections_type:=vision_msgs objects_topic:=/carla/ego_vehicle/detections3d
+
+The calibration file (``importance calibrate`` output: live normalization constants and
+threshold) is loaded after the parameter file, so its values win; point ``calibration_file`` at
+another calibration to use that one instead.
 
 ``use_sim_time`` defaults to true because the CARLA bridge and ``importance play --clock``
 publish ``/clock``.
@@ -19,11 +23,12 @@ from launch import LaunchDescription
 
 
 def generate_launch_description() -> LaunchDescription:
-    default_params = os.path.join(
-        get_package_share_directory("importance_node"), "config", "estimator.yaml"
-    )
+    config = os.path.join(get_package_share_directory("importance_node"), "config")
     arguments = [
-        DeclareLaunchArgument("params_file", default_value=default_params),
+        DeclareLaunchArgument("params_file", default_value=os.path.join(config, "estimator.yaml")),
+        DeclareLaunchArgument(
+            "calibration_file", default_value=os.path.join(config, "calibration.yaml")
+        ),
         DeclareLaunchArgument("use_sim_time", default_value="true"),
         DeclareLaunchArgument("detections_type", default_value="derived_object_msgs"),
         DeclareLaunchArgument("objects_topic", default_value="/carla/ego_vehicle/objects"),
@@ -35,6 +40,7 @@ def generate_launch_description() -> LaunchDescription:
         output="screen",
         parameters=[
             LaunchConfiguration("params_file"),
+            LaunchConfiguration("calibration_file"),
             {
                 "use_sim_time": LaunchConfiguration("use_sim_time"),
                 "detections_type": LaunchConfiguration("detections_type"),
