@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from importance_node.hoist.bag import BagWriter
+from importance_node.bridge_bag import BagWriter, Msgs
 from importance_node.hoist.boxes import ActorKind, actor_kind
 from importance_node.hoist.geometry import (
     box_centres,
@@ -143,7 +143,7 @@ class SceneWriter:
                 bag.write(
                     "/carla/ego_vehicle/waypoints",
                     frames[0].stamp_ns,
-                    bag.msgs.path(frames[0].stamp_ns, route_xy),
+                    _route(bag.msgs, frames[0].stamp_ns, route_xy),
                 )
             for i, frame in enumerate(frames):
                 prev = frames[i - 1].states if i > 0 else None
@@ -241,3 +241,10 @@ class SceneWriter:
         if last:
             stats.last_points = int(points.shape[0])
             stats.last_hits = {ros.ids[i]: int(counts[k]) for k, i in enumerate(others)}
+
+
+def _route(m: Msgs, stamp_ns: int, xy: FloatArray) -> object:
+    """The waypoints as a Path in ``map``: points on the ground (z = 0), identity orientation."""
+    quat = np.array([0.0, 0.0, 0.0, 1.0])
+    points = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    return m.path(stamp_ns, [m.pose(np.r_[p, 0.0], quat) for p in points])

@@ -20,47 +20,28 @@ import os
 import shutil
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from rosbags.interfaces import (
-    Qos,
-    QosDurability,
-    QosHistory,
-    QosLiveliness,
-    QosReliability,
-    QosTime,
+
+from importance_node.bridge_bag import (
+    TOPIC_CLOCK,
+    TOPIC_DETECTIONS,
+    TOPIC_LIDAR,
+    TOPIC_OBJECTS,
+    TOPIC_ODOMETRY,
+    TOPIC_WAYPOINTS,
+    BagWriter,
+    bridge_offers,
 )
-from rosbags.rosbag2 import StoragePlugin, Writer
-
-from importance_node.bagio import typestore
 from importance_node.scenes.lidar import LidarModel, boxes_to_sensor
-from importance_node.scenes.messages import BagWriter, Frame, Sweep, message_time, sensor_pose
+from importance_node.scenes.messages import ClipMessages, Frame, Sweep, sensor_pose
 
-TOPIC_CLOCK = "/clock"
-TOPIC_LIDAR = "/carla/ego_vehicle/lidar"
-TOPIC_ODOM = "/carla/ego_vehicle/odometry"
-TOPIC_OBJECTS = "/carla/ego_vehicle/objects"
-TOPIC_DETECTIONS = "/carla/ego_vehicle/detections3d"
-TOPIC_ROUTE = "/carla/ego_vehicle/waypoints"
-
-
-def _qos(durability: QosDurability) -> list[Qos]:
-    zero = QosTime(0, 0)
-    return [
-        Qos(
-            QosHistory.KEEP_LAST,
-            10,
-            QosReliability.RELIABLE,
-            durability,
-            zero,
-            zero,
-            QosLiveliness.AUTOMATIC,
-            zero,
-            False,
-        )
-    ]
+# Connection order and offers of the generated bags (the latched route keeps depth 10).
+_OFFERS = bridge_offers(
+    (TOPIC_CLOCK, TOPIC_WAYPOINTS, TOPIC_ODOMETRY, TOPIC_OBJECTS, TOPIC_LIDAR, TOPIC_DETECTIONS),
+    latched_depth=10,
+)
 
 
 def scan(frame: Frame, lidar: LidarModel, rng: np.random.Generator) -> Sweep:
@@ -95,7 +76,8 @@ def write_bag(
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)
     try:
-        _write(staging / path.name, frames, sweeps, route, BagWriter(ids, min_hits, mount_height))
+        clip = ClipMessages(ids, min_hits, mount_height)
+        _write(staging / path.name, frames, sweeps, route, clip)
         os.replace(staging / path.name, path)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
@@ -106,39 +88,21 @@ def _write(
     frames: Sequence[Frame],
     sweeps: Sequence[Sweep],
     route: npt.NDArray[np.float64],
-    bw: BagWriter,
+    clip: ClipMessages,
 ) -> None:
-    store = typestore()
     by_stamp = {s.stamp_ns: s for s in sweeps}
-    volatile, latched = _qos(QosDurability.VOLATILE), _qos(QosDurability.TRANSIENT_LOCAL)
     age: dict[str, int] = {}
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        conns = {
-            name: w.add_connection(topic, mtype, typestore=store, offered_qos_profiles=q)
-            for name, topic, mtype, q in (
-                ("clock", TOPIC_CLOCK, "rosgraph_msgs/msg/Clock", volatile),
-                ("route", TOPIC_ROUTE, "nav_msgs/msg/Path", latched),
-                ("odom", TOPIC_ODOM, "nav_msgs/msg/Odometry", volatile),
-                ("objects", TOPIC_OBJECTS, "derived_object_msgs/msg/ObjectArray", volatile),
-                ("lidar", TOPIC_LIDAR, "sensor_msgs/msg/PointCloud2", volatile),
-                ("dets", TOPIC_DETECTIONS, "vision_msgs/msg/Detection3DArray", volatile),
-            )
-        }
-
-        def put(name: str, stamp: int, msg: Any) -> None:
-            w.write(conns[name], stamp, store.serialize_cdr(msg, msg.__msgtype__))
-
-        clock_t = store.types["rosgraph_msgs/msg/Clock"]
+    with BagWriter(path, _OFFERS) as bag:
         for i, f in enumerate(frames):
-            put("clock", f.stamp_ns, clock_t(clock=message_time(store.types, f.stamp_ns)))
+            bag.write(TOPIC_CLOCK, f.stamp_ns, clip.m.clock(f.stamp_ns))
             if i == 0:
-                put("route", f.stamp_ns, bw.route(f.stamp_ns, route))
-            put("odom", f.stamp_ns, bw.odometry(f, _yaw_rate(frames, i)))
-            put("objects", f.stamp_ns, bw.objects(f, age))
+                bag.write(TOPIC_WAYPOINTS, f.stamp_ns, clip.route(f.stamp_ns, route))
+            bag.write(TOPIC_ODOMETRY, f.stamp_ns, clip.odometry(f, _yaw_rate(frames, i)))
+            bag.write(TOPIC_OBJECTS, f.stamp_ns, clip.objects(f, age))
             sweep = by_stamp.get(f.stamp_ns)
             if sweep is not None:
-                put("lidar", f.stamp_ns, bw.cloud(sweep))
-                put("dets", f.stamp_ns, bw.detections(f, sweep))
+                bag.write(TOPIC_LIDAR, f.stamp_ns, clip.cloud(sweep))
+                bag.write(TOPIC_DETECTIONS, f.stamp_ns, clip.detections(f, sweep))
 
 
 def _yaw_rate(frames: Sequence[Frame], i: int) -> float:

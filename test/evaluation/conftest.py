@@ -12,17 +12,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rosbags.interfaces import (
-    Qos,
-    QosDurability,
-    QosHistory,
-    QosLiveliness,
-    QosReliability,
-    QosTime,
-)
-from rosbags.rosbag2 import StoragePlugin, Writer
 
-from importance_node.bagio import typestore
+from importance_node.bridge_bag import (
+    TOPIC_LIDAR,
+    TOPIC_OBJECTS,
+    TOPIC_ODOMETRY,
+    TOPIC_WAYPOINTS,
+    BagWriter,
+    Msgs,
+    bridge_offers,
+)
 from importance_node.evaluation.labels import LabelRow, write_labels
 
 START_NS = 5_000_000_000
@@ -40,34 +39,6 @@ OBJECTS = [
 ]
 
 
-def _qos(durability: QosDurability) -> list[Qos]:
-    zero = QosTime(sec=0, nsec=0)
-    return [Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, durability, zero, zero,
-                QosLiveliness.AUTOMATIC, zero, False)]  # fmt: skip
-
-
-def _header(ts, ns: int, frame: str):
-    t = ts.types
-    return t["std_msgs/msg/Header"](
-        stamp=t["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
-        frame_id=frame,
-    )
-
-
-def _pose(ts, x: float, y: float, z: float, yaw: float):
-    t = ts.types
-    return t["geometry_msgs/msg/Pose"](
-        position=t["geometry_msgs/msg/Point"](x=x, y=y, z=z),
-        orientation=t["geometry_msgs/msg/Quaternion"](
-            x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2)
-        ),
-    )
-
-
-def _vec(ts, x=0.0, y=0.0, z=0.0):
-    return ts.types["geometry_msgs/msg/Vector3"](x=x, y=y, z=z)
-
-
 def _world(ego_xy, local_x: float, local_y: float) -> tuple[float, float]:
     c, s = math.cos(EGO_YAW), math.sin(EGO_YAW)
     return ego_xy[0] + c * local_x - s * local_y, ego_xy[1] + s * local_x + c * local_y
@@ -81,42 +52,26 @@ def _state(time_s: float):
     return ego_local, ego_xy, objs
 
 
-def _odometry(ts, ns: int, time_s: float):
-    t = ts.types
+def _odometry(m: Msgs, ns: int, time_s: float):
     _, (x, y), _ = _state(time_s)
-    return t["nav_msgs/msg/Odometry"](
-        header=_header(ts, ns, "map"), child_frame_id="ego_vehicle",
-        pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(ts, x, y, 0.0, EGO_YAW),
-                                                        covariance=np.zeros(36)),
-        twist=t["geometry_msgs/msg/TwistWithCovariance"](
-            twist=t["geometry_msgs/msg/Twist"](linear=_vec(ts, EGO_SPEED), angular=_vec(ts)),
-            covariance=np.zeros(36)),
-    )  # fmt: skip
+    twist = m.twist((EGO_SPEED, 0.0, 0.0), (0.0, 0.0, 0.0))
+    return m.odometry(ns, m.pose_yaw(x, y, 0.0, EGO_YAW), twist)
 
 
-def _objects(ts, ns: int, time_s: float):
-    t = ts.types
+def _objects(m: Msgs, ns: int, time_s: float):
     _, _, objs = _state(time_s)
     items = []
     for (oid, cls, _, _, _, speed, length, width, height, _), lx, ly in objs:
         wx, wy = _world(EGO_START, lx, ly)
-        items.append(t["derived_object_msgs/msg/Object"](
-            header=_header(ts, ns, "map"), id=oid, detection_level=1, object_classified=True,
-            pose=_pose(ts, wx, wy, 0.0, EGO_YAW),
-            twist=t["geometry_msgs/msg/Twist"](
-                linear=_vec(ts, speed * math.cos(EGO_YAW), speed * math.sin(EGO_YAW)),
-                angular=_vec(ts)),
-            accel=t["geometry_msgs/msg/Accel"](linear=_vec(ts), angular=_vec(ts)),
-            polygon=t["geometry_msgs/msg/Polygon"](points=[]),
-            shape=t["shape_msgs/msg/SolidPrimitive"](
-                type=1, dimensions=np.array([length, width, height]),
-                polygon=t["geometry_msgs/msg/Polygon"](points=[])),
-            classification=cls, classification_certainty=255, classification_age=1,
+        velocity = (speed * math.cos(EGO_YAW), speed * math.sin(EGO_YAW), 0.0)
+        items.append(m.obj(
+            ns, oid, m.pose_yaw(wx, wy, 0.0, EGO_YAW), m.twist(velocity, (0.0, 0.0, 0.0)),
+            (0.0, 0.0, 0.0), (length, width, height), cls, 1, detection_level=1,
         ))  # fmt: skip
-    return t["derived_object_msgs/msg/ObjectArray"](header=_header(ts, ns, "map"), objects=items)
+    return m.object_array(ns, items)
 
 
-def _cloud(ts, ns: int, time_s: float, rng: np.random.Generator):
+def _cloud(m: Msgs, ns: int, time_s: float, rng: np.random.Generator):
     ego_local, _, objs = _state(time_s)
     ground = np.c_[rng.uniform(-30, 60, 3000), rng.uniform(-20, 20, 3000), np.zeros(3000)]
     parts = [ground]
@@ -129,57 +84,34 @@ def _cloud(ts, ns: int, time_s: float, rng: np.random.Generator):
     pts = np.vstack(parts)
     pts[:, 2] -= 2.4  # into the LiDAR frame (mounted 2.4 m above the ego origin)
     cloud = np.c_[pts, np.ones(len(pts))].astype(np.float32)
-    t = ts.types
-    field = t["sensor_msgs/msg/PointField"]
-    fields = [field(name=n, offset=4 * i, datatype=7, count=1)
-              for i, n in enumerate(("x", "y", "z", "intensity"))]  # fmt: skip
-    return t["sensor_msgs/msg/PointCloud2"](
-        header=_header(ts, ns, "ego_vehicle/lidar"), height=1, width=len(cloud), fields=fields,
-        is_bigendian=False, point_step=16, row_step=16 * len(cloud),
-        data=cloud.view(np.uint8).reshape(-1), is_dense=True,
-    )  # fmt: skip
+    return m.cloud(ns, cloud, dense=True)
 
 
-def _route(ts, ns: int):
-    t = ts.types
+def _route(m: Msgs, ns: int):
     poses = []
     for k in range(0, 200, 2):
         x, y = _world(EGO_START, float(k) - 10.0, 0.0)
-        poses.append(t["geometry_msgs/msg/PoseStamped"](
-            header=_header(ts, 0, ""), pose=_pose(ts, x, y, 0.0, EGO_YAW)))  # fmt: skip
-    return t["nav_msgs/msg/Path"](header=_header(ts, ns, "map"), poses=poses)
+        poses.append(m.pose_yaw(x, y, 0.0, EGO_YAW))
+    return m.path(ns, poses)
 
 
 def write_scene_bag(folder: Path, scene: str = "synthetic", sweeps: int = 10) -> Path:
     """Write ``folder/<scene>/`` and ``folder/<scene>.labels.csv``; return the bag path."""
-    ts = typestore()
     bag = folder / scene
     rng = np.random.default_rng(0)
-    topics = {
-        "/carla/ego_vehicle/lidar": "sensor_msgs/msg/PointCloud2",
-        "/carla/ego_vehicle/odometry": "nav_msgs/msg/Odometry",
-        "/carla/ego_vehicle/objects": "derived_object_msgs/msg/ObjectArray",
-        "/carla/ego_vehicle/waypoints": "nav_msgs/msg/Path",
-    }
+    # connection order and depth 1 for every offer, as this fixture has always written them
+    topics = (TOPIC_LIDAR, TOPIC_ODOMETRY, TOPIC_OBJECTS, TOPIC_WAYPOINTS)
     last_sweep = START_NS
-    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conns = {
-            name: writer.add_connection(name, kind, typestore=ts, offered_qos_profiles=_qos(
-                QosDurability.TRANSIENT_LOCAL if "waypoints" in name else QosDurability.VOLATILE))
-            for name, kind in topics.items()
-        }  # fmt: skip
-
-        def put(topic: str, ns: int, msg) -> None:
-            writer.write(conns[topic], ns, ts.serialize_cdr(msg, topics[topic]))
-
-        put("/carla/ego_vehicle/waypoints", START_NS, _route(ts, START_NS))
+    with BagWriter(bag, bridge_offers(topics, volatile_depth=1, latched_depth=1)) as writer:
+        m = writer.msgs
+        writer.write(TOPIC_WAYPOINTS, START_NS, _route(m, START_NS))
         for k in range(2 * sweeps):
             ns = START_NS + k * 50_000_000
             time_s = k * 0.05
-            put("/carla/ego_vehicle/odometry", ns, _odometry(ts, ns, time_s))
-            put("/carla/ego_vehicle/objects", ns, _objects(ts, ns, time_s))
+            writer.write(TOPIC_ODOMETRY, ns, _odometry(m, ns, time_s))
+            writer.write(TOPIC_OBJECTS, ns, _objects(m, ns, time_s))
             if k % 2 == 0:
-                put("/carla/ego_vehicle/lidar", ns, _cloud(ts, ns, time_s, rng))
+                writer.write(TOPIC_LIDAR, ns, _cloud(m, ns, time_s, rng))
                 last_sweep = ns
     rows = [LabelRow(scene, last_sweep, str(o[0]), o[2], o[9], 5) for o in OBJECTS]
     write_labels(folder / f"{scene}.labels.csv", rows)

@@ -16,18 +16,11 @@ from typing import Any
 
 import numpy as np
 from rclpy.serialization import serialize_message
-from rosbags.interfaces import (
-    Qos,
-    QosDurability,
-    QosHistory,
-    QosLiveliness,
-    QosReliability,
-    QosTime,
-)
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
 from importance_node.bagio import typestore
+from importance_node.bridge_bag import BagWriter, bridge_offers
 from importance_node.core.types import EgoState, ObjectClass
 from msg_adapters.detections import FramedObjects
 from msg_adapters.detections.derived_objects import object_array_from_framed_objects
@@ -111,27 +104,11 @@ def scene_messages(n_sweeps: int = 6) -> list[tuple[str, int, Any]]:
     return out
 
 
-def _qos(latched: bool) -> Qos:
-    zero = QosTime(0, 0)
-    durability = QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE
-    return Qos(QosHistory.KEEP_LAST, 1 if latched else 10, QosReliability.RELIABLE, durability,
-               zero, zero, QosLiveliness.AUTOMATIC, zero, False)  # fmt: skip
-
-
 def write_bag(path: Path, messages: list[tuple[str, int, Any]]) -> None:
-    store = typestore()
-    types = {LIDAR: "sensor_msgs/msg/PointCloud2", ODOM: "nav_msgs/msg/Odometry",
-             OBJECTS: "derived_object_msgs/msg/ObjectArray", ROUTE: "nav_msgs/msg/Path",
-             "/clock": "rosgraph_msgs/msg/Clock"}  # fmt: skip
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conns = {
-            topic: writer.add_connection(
-                topic, mtype, typestore=store, offered_qos_profiles=[_qos(topic == ROUTE)]
-            )
-            for topic, mtype in types.items()
-        }
+    """Write rclpy ``messages`` (from :func:`scene_messages`) as a bridge bag at ``path``."""
+    with BagWriter(path, bridge_offers((LIDAR, ODOM, OBJECTS, ROUTE, "/clock"))) as writer:
         for topic, t, msg in messages:
-            writer.write(conns[topic], t, bytes(serialize_message(msg)))
+            writer.write_raw(topic, t, bytes(serialize_message(msg)))
 
 
 def read_bag(path: Path) -> Iterator[tuple[str, int, Any]]:

@@ -14,17 +14,11 @@ from importance_msgs.msg import ObjectImportance, ObjectImportanceArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from rclpy.utilities import try_shutdown
-from rosbags.interfaces import (
-    Qos,
-    QosDurability,
-    QosHistory,
-    QosLiveliness,
-    QosReliability,
-    QosTime,
-)
+from rosbags.interfaces import QosDurability, QosReliability
 from rosbags.rosbag2 import Reader
 
 from importance_node.bagio import typestore
+from importance_node.bridge_bag import qos_offer
 from importance_node.cli import main as cli
 from importance_node.ros import qos
 from importance_node.ros.player import publisher_qos
@@ -33,17 +27,11 @@ from msg_adapters.path import path_from_polyline, polyline_from_path
 from msg_adapters.time import stamp_from_ns
 
 
-def _offer(durability: QosDurability, reliability: QosReliability) -> Qos:
-    zero = QosTime(0, 0)
-    return Qos(QosHistory.KEEP_LAST, 1, reliability, durability, zero, zero,
-               QosLiveliness.AUTOMATIC, zero, False)  # fmt: skip
-
-
 def test_playback_qos_follows_recorded_offers() -> None:
-    latched = publisher_qos([_offer(QosDurability.TRANSIENT_LOCAL, QosReliability.RELIABLE)])
+    latched = publisher_qos([qos_offer(latched=True, depth=1)])
     assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL
     assert latched.reliability == ReliabilityPolicy.RELIABLE
-    sensor = publisher_qos([_offer(QosDurability.VOLATILE, QosReliability.BEST_EFFORT)])
+    sensor = publisher_qos([qos_offer(depth=1, reliability=QosReliability.BEST_EFFORT)])
     assert sensor.reliability == ReliabilityPolicy.BEST_EFFORT
     assert sensor.durability == DurabilityPolicy.VOLATILE and sensor.depth == 10
     default = publisher_qos([])

@@ -208,7 +208,7 @@ def test_failed_bag_write_leaves_nothing(tmp_path, monkeypatch, scenes):
     def boom(*_args, **_kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(recording.BagWriter, "detections", boom)
+    monkeypatch.setattr(recording.ClipMessages, "detections", boom)
     out = tmp_path / "out"
     with pytest.raises(RuntimeError, match="disk full"):
         _generate(out)
