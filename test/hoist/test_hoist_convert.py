@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import EXPECTED_LABELS, FEW_ROWS_IMAGE, MAIN_IMAGE, OTHER_IMAGES, object_array
+from hoist_fixture import EXPECTED_LABELS, FEW_ROWS_IMAGE, MAIN_IMAGE, OTHER_IMAGES, object_array
 from rosbags.highlevel import AnyReader
 
 from importance_node.bagio import typestore

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import MAIN_IMAGE, build_hoist
+from hoist_fixture import MAIN_IMAGE, build_hoist
 
 from importance_node.hoist.annotations import (
     AnnotationError,
