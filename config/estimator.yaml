@@ -20,6 +20,7 @@
     sync:
       tolerance: 0.05  # [s] max |stamp difference| of odometry/objects to a sweep
       max_wait: 0.2  # [s] how long a sweep waits for later odometry/objects
+      queue: 3  # sweeps kept for their tick; beyond, the oldest is dropped (1 = newest only)
       time_jump_reset: 2.0  # [s] a stamp this far back resets buffers (bag loop)
     stale_timeout: 1.0  # [s] an input silent this long is reported stale
     require_objects: true  # skip a sweep that has no objects message in tolerance

@@ -7,6 +7,7 @@ again, a simulator restart), which clears everything so the estimator can start 
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,6 +48,10 @@ class InputCache:
         self.buffers: dict[str, StampedBuffer[Any]] = {n: StampedBuffer(horizon) for n in SYNCED}
         self.route: Any | None = None
         self.pending: Sweep | None = None
+        # Sweeps superseded by a newer one before their inputs were complete, oldest first:
+        # ticked next with what is at hand. Sweeps can reach the node in bursts, and DDS
+        # does not order messages across topics, so a burst may overtake its odometry.
+        self.due: deque[Sweep] = deque()
         self.last_cloud_ns: int | None = None
         self.reset_reason = ""
 
@@ -54,6 +59,7 @@ class InputCache:
         for buffer in self.buffers.values():
             buffer.clear()
         self.pending = None
+        self.due.clear()
         self.last_cloud_ns = None
         self.reset_reason = reason
 
@@ -74,9 +80,13 @@ class InputCache:
         if not self._accept("lidar", stamp_ns, self.last_cloud_ns):
             return False
         if self.pending is not None:
-            self.stats["lidar"].reject(
-                f"sweep {self.pending.stamp_ns} dropped: a newer sweep came before its tick"
-            )
+            self.due.append(self.pending)
+            if len(self.due) >= self.settings.sync_queue:
+                dropped = self.due.popleft()
+                self.stats["lidar"].reject(
+                    f"sweep {dropped.stamp_ns} dropped: {self.settings.sync_queue} newer "
+                    "sweeps came before its tick"
+                )
         self.pending = Sweep(msg, stamp_ns, now)
         self.last_cloud_ns = stamp_ns
         return True
@@ -98,18 +108,27 @@ class InputCache:
         newest = self.buffers[name].newest_stamp()
         return newest is not None and newest >= stamp_ns
 
-    def take_ready(self, now: float) -> Synced | None:
-        """The pending sweep with its odometry and objects, once both are known on both
-        sides of its stamp or it has waited ``sync.max_wait``; else None (keep waiting)."""
+    def has_work(self, now: float) -> bool:
+        """Whether :meth:`take_ready` would return a sweep now."""
+        if self.due:
+            return True
         sweep = self.pending
         if sweep is None:
-            return None
-        waited = now - sweep.arrival_s
-        if waited < self.settings.sync_max_wait_s and not all(
+            return False
+        return now - sweep.arrival_s >= self.settings.sync_max_wait_s or all(
             self._covered(n, sweep.stamp_ns) for n in SYNCED
-        ):
+        )
+
+    def take_ready(self, now: float) -> Synced | None:
+        """The next sweep to tick with its odometry and objects: a superseded sweep at
+        once, else the pending one once both inputs are known on both sides of its stamp
+        or it has waited ``sync.max_wait``; None while it keeps waiting."""
+        if not self.has_work(now):
             return None
-        self.pending = None
+        if self.due:
+            sweep = self.due.popleft()
+        else:
+            sweep, self.pending = self.pending, None  # type: ignore[assignment]
         chosen: dict[str, Any] = {}
         problems: list[str] = []
         for name in SYNCED:

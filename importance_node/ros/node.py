@@ -163,6 +163,14 @@ class EstimatorNode(Node):
     # -- the tick ------------------------------------------------------------------------
 
     def _tick(self) -> None:
+        # Superseded sweeps and the newest one may all be ready: tick them in order.
+        for _ in range(self._settings.sync_queue):
+            self._tick_once()
+            with self._lock:
+                if not self._cache.has_work(self._now_s()):
+                    return
+
+    def _tick_once(self) -> None:
         with self._lock:
             synced = self._cache.take_ready(self._now_s())
             if self._cache.reset_reason:
@@ -233,10 +241,11 @@ class EstimatorNode(Node):
     def _housekeeping(self) -> None:
         now = self._now_s()
         with self._lock:
-            pending = self._cache.pending
+            # Also catches a wake-up lost while the tick group was busy.
+            work = self._cache.has_work(now)
             lidar_silence = self._stats["lidar"].silence(now)
             stale_s = self._settings.stale_timeout_s
-        if pending is not None and now - pending.arrival_s >= self._settings.sync_max_wait_s:
+        if work:
             self._tick()
         if lidar_silence > stale_s and not self._silence_reported:
             self._silence_reported = True

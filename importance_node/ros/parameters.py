@@ -53,6 +53,9 @@ NODE_PARAMETERS: dict[str, Spec] = {
     "lidar.use_intensity": Spec(True, "pass the intensity field on to the estimator"),
     "sync.tolerance": Spec(0.05, "[s] max |stamp difference| of odometry/objects to a sweep"),
     "sync.max_wait": Spec(0.2, "[s] how long a sweep waits for later odometry/objects"),
+    "sync.queue": Spec(
+        3, "sweeps kept for their tick; beyond, the oldest is dropped (1 = newest only)"
+    ),
     "sync.time_jump_reset": Spec(2.0, "[s] a stamp this far back resets buffers (bag loop)"),
     "stale_timeout": Spec(1.0, "[s] an input silent this long is reported stale"),
     "require_objects": Spec(True, "skip a sweep that has no objects message in tolerance"),
@@ -76,6 +79,7 @@ class NodeSettings:
     tick: TickConfig
     sync_tolerance_ns: int
     sync_max_wait_s: float
+    sync_queue: int
     time_jump_reset_ns: int
     stale_timeout_s: float
     require_objects: bool
@@ -139,6 +143,8 @@ def node_settings(values: Mapping[str, Any]) -> NodeSettings:
     mount = RigidTransform.from_xyz_rpy(values["lidar.mount_xyz"], values["lidar.mount_rpy"])
     if not values["lidar.frame_id"]:
         raise ValueError("lidar.frame_id must not be empty")
+    if int(values["sync.queue"]) < 1:
+        raise ValueError(f"sync.queue must be at least 1, got {values['sync.queue']}")
     tick = TickConfig(
         detections_type=values["detections_type"],
         lidar_frame=values["lidar.frame_id"],
@@ -156,6 +162,7 @@ def node_settings(values: Mapping[str, Any]) -> NodeSettings:
         tick=tick,
         sync_tolerance_ns=round(float(values["sync.tolerance"]) * 1e9),
         sync_max_wait_s=float(values["sync.max_wait"]),
+        sync_queue=int(values["sync.queue"]),
         time_jump_reset_ns=round(float(values["sync.time_jump_reset"]) * 1e9),
         stale_timeout_s=float(values["stale_timeout"]),
         require_objects=bool(values["require_objects"]),

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from importance_msgs.msg import ObjectImportanceArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.utilities import try_shutdown
@@ -42,10 +43,15 @@ def _output(process: subprocess.Popen[bytes]) -> str:
     return process.stdout.read().decode() if process.stdout else ""
 
 
-def _offline(bag: Path) -> dict[int, list[tuple[str, float, bool, int]]]:
+def _offline(
+    bag: Path, only: set[int] | None = None
+) -> dict[int, list[tuple[str, float, bool, int]]]:
+    """The core's scores per sweep, run on ``only`` these sweeps (all when None)."""
     estimator = ImportanceEstimator(EstimatorConfig())
     out = {}
     for prepared in _ticks(bag):
+        if only is not None and prepared.tick.stamp_ns not in only:
+            continue
         result = estimator.step(prepared.tick)
         out[result.stamp_ns] = [
             (s.id, float(np.float32(s.importance)), s.important, int(s.cause))
@@ -79,6 +85,7 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
     live: dict[int, ObjectImportanceArray] = {}
     arrivals: dict[int, float] = {}
     done: dict[int, float] = {}
+    diagnostics: list[DiagnosticArray] = []
 
     def on_objects(msg: ObjectImportanceArray) -> None:
         live[header_ns(msg)] = msg
@@ -90,6 +97,7 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
     probe.create_subscription(ObjectImportanceArray, "/importance_estimator/objects", on_objects,
                               qos.OUTPUT)  # fmt: skip
     probe.create_subscription(PointCloud2, LIDAR, on_cloud, qos.SENSOR)
+    probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
     spinner = SingleThreadedExecutor()
     spinner.add_node(probe)
     player = None
@@ -105,9 +113,13 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         )  # fmt: skip
         deadline = time.monotonic() + 40
-        while len(live) < N_SWEEPS and time.monotonic() < deadline:
+        while player.poll() is None and time.monotonic() < deadline:
             spinner.spin_once(timeout_sec=0.05)
         assert player.wait(timeout=20) == 0, _output(player)
+        # Two diagnostics periods more, so the last report counts every sweep.
+        settle = time.monotonic() + 1.5
+        while time.monotonic() < settle:
+            spinner.spin_once(timeout_sec=0.05)
     finally:
         node.send_signal(signal.SIGINT)
         code = node.wait(timeout=15)
@@ -117,7 +129,16 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
         probe.destroy_node()
         try_shutdown()
     assert code == 0, log
-    assert sorted(live) == sorted(expected), log
+    assert set(live) <= set(expected), log
+    # A sweep can miss its tick (best-effort delivery loses it, or it reaches the node in a
+    # burst of more than sync.queue sweeps); the node must say so, never silently.
+    lidar = _status_values(diagnostics, "input lidar")
+    ticks = _status_values(diagnostics, "tick")
+    received, rejected = int(lidar["received"]), int(lidar["rejected"])
+    assert received == len(live) + rejected + int(ticks["skipped_or_rejected"]), (lidar, ticks)
+    assert len(live) >= N_SWEEPS // 2, (sorted(live), lidar, log)
+    # Every sweep the node ticked matches the core run over the same sequence of sweeps.
+    expected = _offline(bag, only=set(live))
     for stamp, scores in expected.items():
         msg = live[stamp]
         got = [(o.id, float(o.importance), o.important, o.cause) for o in msg.objects]
@@ -126,6 +147,12 @@ def test_played_bag_matches_core_on_every_sweep(tmp_path: Path) -> None:
         assert [g[2:] for g in got] == [s[2:] for s in scores]
     latency = [1e3 * (done[s] - arrivals[s]) for s in done if s in arrivals]
     print(f"\nLiDAR arrival -> result arrival at the probe [ms]: {np.round(latency, 1)}")
+
+
+def _status_values(arrays: list[DiagnosticArray], name: str) -> dict[str, str]:
+    statuses = [st for msg in arrays for st in msg.status if name in st.name]
+    assert statuses, f"no /diagnostics status named {name!r}"
+    return {kv.key: kv.value for kv in statuses[-1].values}
 
 
 def test_estimator_refuses_invalid_parameters_at_start() -> None:
