@@ -14,6 +14,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import libsumo as ts
 import numpy as np
@@ -125,45 +126,39 @@ def _kind(type_id: str) -> str:
     return t.kind if t is not None else "car"
 
 
-def vehicle_state(vid: str) -> ActorState:
-    """Snapshot of one SUMO vehicle (front-bumper position converted to box centre)."""
-    x, y, z = ts.vehicle.getPosition3D(vid)
-    yaw = sumo_yaw(ts.vehicle.getAngle(vid))
-    length = ts.vehicle.getLength(vid)
+def _actor_state(domain: Any, sid: str, kind: str, **extra: Any) -> ActorState:
+    """Snapshot of one SUMO vehicle or person (``domain`` = ``ts.vehicle``/``ts.person``).
+
+    SUMO positions name the front of the actor; the state holds the box centre.
+    """
+    x, y, z = domain.getPosition3D(sid)
+    yaw = sumo_yaw(domain.getAngle(sid))
+    length = domain.getLength(sid)
     return ActorState(
-        sumo_id=vid,
-        kind=_kind(ts.vehicle.getTypeID(vid)),
+        sumo_id=sid,
+        kind=kind,
         x=x - 0.5 * length * math.cos(yaw),
         y=y - 0.5 * length * math.sin(yaw),
         z=z,
         yaw=yaw,
-        speed=ts.vehicle.getSpeed(vid),
+        speed=domain.getSpeed(sid),
         length=length,
-        width=ts.vehicle.getWidth(vid),
-        height=ts.vehicle.getHeight(vid),
-        lane=ts.vehicle.getLaneID(vid),
-        lane_index=ts.vehicle.getLaneIndex(vid),
+        width=domain.getWidth(sid),
+        height=domain.getHeight(sid),
+        lane=domain.getLaneID(sid),
+        **extra,
     )
+
+
+def vehicle_state(vid: str) -> ActorState:
+    """Snapshot of one SUMO vehicle (front-bumper position converted to box centre)."""
+    kind = _kind(ts.vehicle.getTypeID(vid))
+    return _actor_state(ts.vehicle, vid, kind, lane_index=ts.vehicle.getLaneIndex(vid))
 
 
 def person_state(pid: str) -> ActorState:
     """Snapshot of one SUMO person (position is its front, like vehicles)."""
-    x, y, z = ts.person.getPosition3D(pid)
-    yaw = sumo_yaw(ts.person.getAngle(pid))
-    length = ts.person.getLength(pid)
-    return ActorState(
-        sumo_id=pid,
-        kind="pedestrian",
-        x=x - 0.5 * length * math.cos(yaw),
-        y=y - 0.5 * length * math.sin(yaw),
-        z=z,
-        yaw=yaw,
-        speed=ts.person.getSpeed(pid),
-        length=length,
-        width=ts.person.getWidth(pid),
-        height=ts.person.getHeight(pid),
-        lane=ts.person.getLaneID(pid),
-    )
+    return _actor_state(ts.person, pid, "pedestrian")
 
 
 def actor_state(sumo_id: str, is_person: bool) -> ActorState:
