@@ -127,8 +127,10 @@ class InputCache:
             return None
         if self.due:
             sweep = self.due.popleft()
+        elif self.pending is not None:  # always, given has_work(); narrows the type
+            sweep, self.pending = self.pending, None
         else:
-            sweep, self.pending = self.pending, None  # type: ignore[assignment]
+            return None
         chosen: dict[str, Any] = {}
         problems: list[str] = []
         for name in SYNCED:
