@@ -15,7 +15,7 @@ env:
 	@$(PYTHON) tools/bootstrap.py
 
 demo: env
-	@$(BIN)/python -m importance_node.evaluation.demo --bags bags --out reports/demo
+	@$(BIN)/python -m importance_lab.evaluation.demo --bags bags --out reports/demo
 
 test: env
 	@$(BIN)/python -m pytest test

@@ -27,7 +27,7 @@ setup(
     entry_points={
         "console_scripts": [
             "estimator = importance_node.ros.main:main",
-            "importance = importance_node.cli:main",
+            "importance = importance_lab.cli:main",
         ],
     },
 )

@@ -35,10 +35,10 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from importance_node.core.batch import BoolArray, RawScores, Scene
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.geometry import ego_to_world, heading_path, rotate_to_ego, route_path
 from importance_node.core.history import ObjectHistories
-from importance_node.core.scene import BoolArray, RawScores, Scene
 from importance_node.core.types import (
     Cause,
     Explanation,
@@ -116,7 +116,7 @@ class ImportanceEstimator:
         return ImportanceResult(**{**result.__dict__, "timings_ms": watch.timings})
 
     def score(self, scene: Scene) -> RawScores:
-        """Stage 4, batched; :class:`importance_node.reference.ReferenceEstimator` loops."""
+        """Stage 4, batched; :class:`importance_lab.reference.ReferenceEstimator` loops."""
         with torch.no_grad():
             return score_batched(scene, self.config, self.planner, self.device)
 

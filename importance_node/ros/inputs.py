@@ -11,8 +11,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
+from importance_node.parameters import NodeSettings
 from importance_node.ros.diagnostics import InputStats
-from importance_node.ros.parameters import NodeSettings
 from msg_adapters.sync import StampedBuffer
 
 SYNCED = ("odometry", "objects")

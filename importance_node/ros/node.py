@@ -36,6 +36,7 @@ from importance_node.core.types import (
     InvalidInputError,
 )
 from importance_node.estimator import ImportanceEstimator
+from importance_node.parameters import ESTIMATOR_PREFIX, estimator_config, node_settings
 from importance_node.ros import qos
 from importance_node.ros.diagnostics import (
     InputStats,
@@ -45,12 +46,7 @@ from importance_node.ros.diagnostics import (
     tick_status,
 )
 from importance_node.ros.inputs import InputCache, Synced
-from importance_node.ros.parameters import (
-    ESTIMATOR_PREFIX,
-    declare_all,
-    estimator_config,
-    node_settings,
-)
+from importance_node.ros.parameters import declare_all
 from importance_node.ros.warmup import warmed_up
 from msg_adapters.detections import get_adapter
 from msg_adapters.importance import (

@@ -1,90 +1,13 @@
-"""Every parameter of the node, declared in one place, and their validation.
-
-Two groups:
-
-* node parameters (:data:`NODE_PARAMETERS`): topics, frames, LiDAR mount, synchronisation;
-  topics and ``detections_type`` are read-only (fixed at start), the rest can change at
-  run time;
-* ``estimator.<key>`` for every key of ``EstimatorConfig().to_flat()``, changeable at run
-  time; a change builds a new :class:`EstimatorConfig` (its validation is the check) and a
-  new estimator (object histories restart).
-
-``config/estimator.yaml`` mirrors these names and defaults one for one.
-"""
+"""Declaration of every parameter of :mod:`importance_node.parameters` on an rclpy node."""
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 
 from importance_node.core.config import EstimatorConfig
-from msg_adapters.detections import adapter_names
-from msg_adapters.frames import RigidTransform
-from msg_adapters.tick import TickConfig
-
-ESTIMATOR_PREFIX = "estimator."
-
-
-@dataclass(frozen=True)
-class Spec:
-    """One node parameter: default, description with unit, whether it is fixed at start."""
-
-    default: Any
-    description: str
-    read_only: bool = False
-
-
-NODE_PARAMETERS: dict[str, Spec] = {
-    "lidar_topic": Spec("/carla/ego_vehicle/lidar", "sensor_msgs/PointCloud2 input", True),
-    "odometry_topic": Spec("/carla/ego_vehicle/odometry", "nav_msgs/Odometry input", True),
-    "objects_topic": Spec("/carla/ego_vehicle/objects", "object list input", True),
-    "route_topic": Spec("/carla/ego_vehicle/waypoints", "nav_msgs/Path route; '' = none", True),
-    "detections_type": Spec(
-        "derived_object_msgs", f"object message family, one of {adapter_names()}", True
-    ),
-    "ego_frame": Spec("", "ego frame id; '' = the odometry's child_frame_id"),
-    "lidar.frame_id": Spec("ego_vehicle/lidar", "frame id of the LiDAR clouds"),
-    "lidar.mount_xyz": Spec([0.0, 0.0, 2.4], "[m] LiDAR position in the ego frame"),
-    "lidar.mount_rpy": Spec([0.0, 0.0, 0.0], "[rad] LiDAR roll, pitch, yaw in the ego frame"),
-    "lidar.use_intensity": Spec(True, "pass the intensity field on to the estimator"),
-    "sync.tolerance": Spec(0.05, "[s] max |stamp difference| of odometry/objects to a sweep"),
-    "sync.max_wait": Spec(0.2, "[s] how long a sweep waits for later odometry/objects"),
-    "sync.queue": Spec(
-        3, "sweeps kept for their tick; beyond, the oldest is dropped (1 = newest only)"
-    ),
-    "sync.time_jump_reset": Spec(2.0, "[s] a stamp this far back resets buffers (bag loop)"),
-    "stale_timeout": Spec(1.0, "[s] an input silent this long is reported stale"),
-    "require_objects": Spec(True, "skip a sweep that has no objects message in tolerance"),
-    "publish_markers": Spec(True, "publish ~/markers"),
-    "diagnostics_period": Spec(1.0, "[s] period of /diagnostics"),
-    "seed": Spec(0, "seed of every tick"),
-}
-POSITIVE = ("sync.tolerance", "sync.max_wait", "sync.time_jump_reset", "stale_timeout",
-            "diagnostics_period")  # fmt: skip
-
-
-@dataclass(frozen=True)
-class NodeSettings:
-    """Node parameters as typed values."""
-
-    lidar_topic: str
-    odometry_topic: str
-    objects_topic: str
-    route_topic: str
-    detections_type: str
-    tick: TickConfig
-    sync_tolerance_ns: int
-    sync_max_wait_s: float
-    sync_queue: int
-    time_jump_reset_ns: int
-    stale_timeout_s: float
-    require_objects: bool
-    publish_markers: bool
-    diagnostics_period_s: float
+from importance_node.parameters import ESTIMATOR_PREFIX, NODE_PARAMETERS, all_defaults
 
 
 def _descriptor(name: str, value: Any, description: str, read_only: bool) -> Any:
@@ -103,14 +26,6 @@ def _descriptor(name: str, value: Any, description: str, read_only: bool) -> Any
     return ParameterDescriptor(name=name, type=kind, description=description, read_only=read_only)
 
 
-def all_defaults() -> dict[str, Any]:
-    """Every parameter name -> default (node parameters, then ``estimator.*``)."""
-    values = {name: spec.default for name, spec in NODE_PARAMETERS.items()}
-    for key, value in EstimatorConfig().to_flat().items():
-        values[ESTIMATOR_PREFIX + key] = list(value) if isinstance(value, tuple) else value
-    return values
-
-
 def declare_all(node: Any) -> dict[str, Any]:
     """Declare every parameter on ``node``; returns name -> current value."""
     for name, spec in NODE_PARAMETERS.items():
@@ -124,56 +39,3 @@ def declare_all(node: Any) -> dict[str, Any]:
             name, default, _descriptor(name, default, "estimator: see core/config.py", False)
         )
     return {name: node.get_parameter(name).value for name in all_defaults()}
-
-
-def node_settings(values: Mapping[str, Any]) -> NodeSettings:
-    """Typed node settings from parameter values.
-
-    :raises ValueError: with the parameter's name and the reason.
-    """
-    for name in POSITIVE:
-        v = float(values[name])
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a finite number > 0 [s], got {values[name]!r}")
-    if values["detections_type"] not in adapter_names():
-        raise ValueError(f"detections_type must be one of {adapter_names()}")
-    for name in ("lidar.mount_xyz", "lidar.mount_rpy"):
-        if len(values[name]) != 3:
-            raise ValueError(f"{name} must have 3 numbers, got {list(values[name])}")
-    mount = RigidTransform.from_xyz_rpy(values["lidar.mount_xyz"], values["lidar.mount_rpy"])
-    if not values["lidar.frame_id"]:
-        raise ValueError("lidar.frame_id must not be empty")
-    if int(values["sync.queue"]) < 1:
-        raise ValueError(f"sync.queue must be at least 1, got {values['sync.queue']}")
-    tick = TickConfig(
-        detections_type=values["detections_type"],
-        lidar_frame=values["lidar.frame_id"],
-        lidar_mount=mount,
-        ego_frame=values["ego_frame"],
-        intensity=bool(values["lidar.use_intensity"]),
-        seed=int(values["seed"]),
-    )
-    return NodeSettings(
-        lidar_topic=values["lidar_topic"],
-        odometry_topic=values["odometry_topic"],
-        objects_topic=values["objects_topic"],
-        route_topic=values["route_topic"],
-        detections_type=values["detections_type"],
-        tick=tick,
-        sync_tolerance_ns=round(float(values["sync.tolerance"]) * 1e9),
-        sync_max_wait_s=float(values["sync.max_wait"]),
-        sync_queue=int(values["sync.queue"]),
-        time_jump_reset_ns=round(float(values["sync.time_jump_reset"]) * 1e9),
-        stale_timeout_s=float(values["stale_timeout"]),
-        require_objects=bool(values["require_objects"]),
-        publish_markers=bool(values["publish_markers"]),
-        diagnostics_period_s=float(values["diagnostics_period"]),
-    )
-
-
-def estimator_config(values: Mapping[str, Any]) -> EstimatorConfig:
-    """:class:`EstimatorConfig` from the ``estimator.*`` values (raises ValueError)."""
-    flat = {
-        k[len(ESTIMATOR_PREFIX) :]: v for k, v in values.items() if k.startswith(ESTIMATOR_PREFIX)
-    }
-    return EstimatorConfig.from_flat(flat)

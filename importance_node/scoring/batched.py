@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from importance_node.core.batch import RawScores, Scene
 from importance_node.core.config import EstimatorConfig
-from importance_node.core.scene import RawScores, Scene
 from importance_node.planner.base import ObservationBatch, Planner
 from importance_node.scoring.membership import box_membership
 from importance_node.scoring.perturbation import (

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from importance_node.core.batch import BoolArray, IntArray, RawScores
 from importance_node.core.config import EstimatorConfig
-from importance_node.core.scene import BoolArray, IntArray, RawScores
 from importance_node.core.types import Cause, FloatArray
 from importance_node.scoring.perturbation import pair_cause
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 
-from importance_node.bagio import typestore
+from importance_lab.bag.typestore import typestore
 from importance_node.core.types import ObjectClass
 from msg_adapters.detections import FramedObjects, get_adapter
 from msg_adapters.detections.derived_objects import object_array_from_framed_objects

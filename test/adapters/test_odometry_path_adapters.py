@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 
-from importance_node.bagio import typestore
+from importance_lab.bag.typestore import typestore
 from importance_node.core.types import EgoState, InvalidInputError
 from msg_adapters.frames import FrameGraph, RigidTransform, UnknownFrameError
 from msg_adapters.odometry import ego_state_from_odometry, odometry_from_ego_state, world_to_ego

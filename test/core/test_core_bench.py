@@ -2,7 +2,7 @@
 
 import json
 
-from importance_node.cli import main
+from importance_lab.cli import main
 
 
 def test_bench_tiny_grid_writes_table_and_json(tmp_path, capsys):

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import torch
 
+from importance_lab.scenarios import Actor, make_tick
 from importance_node.core.config import EstimatorConfig, PlannerConfig
 from importance_node.core.geometry import in_box
 from importance_node.estimator import ImportanceEstimator
 from importance_node.planner.idm import _idm_arrays, _idm_scalar, idm_rollout
-from importance_node.testing.scenes import Actor, make_tick
 
 
 def test_plan_stops_behind_a_static_obstacle_and_never_reverses():

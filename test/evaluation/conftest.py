@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from importance_node.bridge_bag import (
+from importance_lab.bag.contract import (
     TOPIC_LIDAR,
     TOPIC_OBJECTS,
     TOPIC_ODOMETRY,
@@ -22,7 +22,7 @@ from importance_node.bridge_bag import (
     Msgs,
     bridge_offers,
 )
-from importance_node.evaluation.labels import LabelRow, write_labels
+from importance_lab.evaluation.labels import LabelRow, write_labels
 
 START_NS = 5_000_000_000
 EGO_SPEED = 8.0

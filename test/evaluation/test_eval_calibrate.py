@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import yaml
 
-from importance_node.cli import main
-from importance_node.evaluation.calibrate import calibration_scenes, f1_threshold, overlap_warning
-from importance_node.evaluation.params import NODE_NAME, config_from_params, read_params
+from importance_lab.cli import main
+from importance_lab.evaluation.calibrate import calibration_scenes, f1_threshold, overlap_warning
+from importance_lab.evaluation.params import NODE_NAME, config_from_params, read_params
 
 
 def test_f1_threshold_is_midway_below_the_optimum():

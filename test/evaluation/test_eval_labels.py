@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from importance_node.evaluation import labels as lb
+from importance_lab.evaluation import labels as lb
 
 GOOD_ROWS = [
     "s1,100,7,vehicle,4,5",

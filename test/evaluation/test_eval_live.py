@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from importance_node.evaluation import demo
+from importance_lab.evaluation import demo
 
 
 @pytest.mark.ros

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from importance_node.evaluation.metrics import compute_scores
+from importance_lab.evaluation.metrics import compute_scores
 
 
 def test_distinct_scores_match_hand_computation():

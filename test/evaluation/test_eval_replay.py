@@ -9,21 +9,21 @@ import pytest
 from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from importance_node.bagio import typestore
-from importance_node.cli import main
-from importance_node.core.config import EstimatorConfig
-from importance_node.evaluation import pipeline
-from importance_node.evaluation.labels import labels_path_for
-from importance_node.evaluation.replay import replay_bag
-from importance_node.evaluation.runner import Job, run_job
-from importance_node.evaluation.tables import (
+from importance_lab.bag.typestore import typestore
+from importance_lab.cli import main
+from importance_lab.evaluation import pipeline
+from importance_lab.evaluation.labels import labels_path_for
+from importance_lab.evaluation.replay import replay_bag
+from importance_lab.evaluation.runner import Job, run_job
+from importance_lab.evaluation.tables import (
     ABLATION_ROWS,
     EVERYTHING,
     FULL,
     INVERSE_DISTANCE,
     LIVE,
 )
-from importance_node.evaluation.variants import ABLATION_SWITCHES, variant_config
+from importance_lab.evaluation.variants import ABLATION_SWITCHES, variant_config
+from importance_node.core.config import EstimatorConfig
 from msg_adapters.importance import object_importance_array_from_result
 
 RESULT_TOPIC = "/importance_estimator/objects"

@@ -14,16 +14,16 @@ import pytest
 from hoist_fixture import EXPECTED_LABELS, FEW_ROWS_IMAGE, MAIN_IMAGE, OTHER_IMAGES, object_array
 from rosbags.highlevel import AnyReader
 
-from importance_node.bagio import typestore
-from importance_node.cli import main
-from importance_node.evaluation.labels import read_labels
-from importance_node.hoist.convert import ConvertOptions, convert
-from importance_node.hoist.labelling import bev_check
-from importance_node.hoist.layout import HoistLayout, parse_image_name
-from importance_node.hoist.recording import Recording
-from importance_node.hoist.removal import RemovalData
-from importance_node.hoist.safe_pickle import UnsafePickleError, load_npy
-from importance_node.hoist.window import scene_frames
+from importance_lab.bag.typestore import typestore
+from importance_lab.cli import main
+from importance_lab.evaluation.labels import read_labels
+from importance_lab.hoist.actor_states import Recording
+from importance_lab.hoist.convert import ConvertOptions, convert
+from importance_lab.hoist.labelling import bev_check
+from importance_lab.hoist.layout import HoistLayout, parse_image_name
+from importance_lab.hoist.removal import RemovalData
+from importance_lab.hoist.safe_pickle import UnsafePickleError, load_npy
+from importance_lab.hoist.window import scene_frames
 
 SCENE = "image_3_2_30"
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from importance_node.hoist.boxes import actor_kind, authors_type
-from importance_node.hoist.geometry import (
+from importance_lab.hoist.boxes import actor_kind, authors_type
+from importance_lab.hoist.geometry import (
     BEV_FOCAL,
     bev_pixels,
     box_centres,
@@ -19,7 +19,7 @@ from importance_node.hoist.geometry import (
     rotation_matrix,
     to_sensor,
 )
-from importance_node.hoist.route import thin
+from importance_lab.hoist.route import thin
 
 
 def test_bev_projection_by_hand() -> None:

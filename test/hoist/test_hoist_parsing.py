@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from hoist_fixture import MAIN_IMAGE, build_hoist
 
-from importance_node.hoist.annotations import (
+from importance_lab.hoist.actor_states import RecordingError, normalise_id, parse_vehicle_data
+from importance_lab.hoist.annotations import (
     AnnotationError,
     count_marks,
     image_filter_reason,
@@ -17,9 +18,8 @@ from importance_node.hoist.annotations import (
     read_annotations,
     read_removed_pids,
 )
-from importance_node.hoist.layout import HoistLayout, ImageNameError, parse_image_name
-from importance_node.hoist.recording import RecordingError, normalise_id, parse_vehicle_data
-from importance_node.hoist.removal import RemovalFileError, parse_removal
+from importance_lab.hoist.layout import HoistLayout, ImageNameError, parse_image_name
+from importance_lab.hoist.removal import RemovalFileError, parse_removal
 
 
 def test_parse_boxes_truncates_like_the_authors() -> None:

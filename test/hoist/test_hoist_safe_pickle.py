@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from numpy.lib import format as npy_format
 
-from importance_node.hoist.safe_pickle import (
+from importance_lab.hoist.safe_pickle import (
     NpyFormatError,
     UnsafePickleError,
     load_npy,

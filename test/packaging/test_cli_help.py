@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from importance_node.cli import SUBCOMMANDS
+from importance_lab.cli import SUBCOMMANDS
 
 BIN = Path(sys.executable).parent
 

@@ -19,8 +19,8 @@ from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
-from importance_node.bagio import typestore
-from importance_node.bridge_bag import BagWriter, bridge_offers
+from importance_lab.bag.contract import BagWriter, bridge_offers
+from importance_lab.bag.typestore import typestore
 from importance_node.core.types import EgoState, ObjectClass
 from msg_adapters.detections import FramedObjects
 from msg_adapters.detections.derived_objects import object_array_from_framed_objects

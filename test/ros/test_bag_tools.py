@@ -17,12 +17,12 @@ from rclpy.utilities import try_shutdown
 from rosbags.interfaces import QosDurability, QosReliability
 from rosbags.rosbag2 import Reader
 
-from importance_node.bagio import typestore
-from importance_node.bridge_bag import qos_offer
-from importance_node.cli import main as cli
+from importance_lab.bag.contract import qos_offer
+from importance_lab.bag.typestore import typestore
+from importance_lab.cli import main as cli
+from importance_lab.dds.player import publisher_qos
+from importance_lab.dds.recorder import BagRecorder
 from importance_node.ros import qos
-from importance_node.ros.player import publisher_qos
-from importance_node.ros.recorder import BagRecorder
 from msg_adapters.path import path_from_polyline, polyline_from_path
 from msg_adapters.time import stamp_from_ns
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
+from importance_node.parameters import all_defaults, node_settings
 from importance_node.ros.diagnostics import InputStats
 from importance_node.ros.inputs import InputCache
-from importance_node.ros.parameters import all_defaults, node_settings
 
 MS = 1_000_000
 

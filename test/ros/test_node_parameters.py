@@ -13,14 +13,14 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.utilities import try_shutdown
 
 from importance_node.core.config import EstimatorConfig
-from importance_node.ros.parameters import (
+from importance_node.parameters import (
     ESTIMATOR_PREFIX,
     NODE_PARAMETERS,
     all_defaults,
-    declare_all,
     estimator_config,
     node_settings,
 )
+from importance_node.ros.parameters import declare_all
 
 ROOT = Path(__file__).resolve().parents[2]
 

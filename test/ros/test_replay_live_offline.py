@@ -36,7 +36,7 @@ N_SWEEPS = 6
 
 def _command(name: str) -> list[str]:
     exe = BIN / name
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "importance_node.cli"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "importance_lab.cli"]
 
 
 def _output(process: subprocess.Popen[bytes]) -> str:

@@ -12,15 +12,15 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
-from importance_node.bagio import typestore
-from importance_node.cli import main
-from importance_node.scenes import recording
-from importance_node.scenes.demand import DemandOptions
-from importance_node.scenes.generate import SceneSettings, generate_scenes
-from importance_node.scenes.index import LABEL_HEADER, read_index, read_labels
-from importance_node.scenes.lidar import LidarConfig
-from importance_node.scenes.network import NetworkError, NetworkOptions
-from importance_node.scenes.sim import SceneError
+from importance_lab.bag.typestore import typestore
+from importance_lab.cli import main
+from importance_lab.scenes import bag_writer
+from importance_lab.scenes.demand import DemandOptions
+from importance_lab.scenes.generate import SceneSettings, generate_scenes
+from importance_lab.scenes.index import LABEL_HEADER, read_index, read_labels
+from importance_lab.scenes.lidar import LidarConfig
+from importance_lab.scenes.network import NetworkError, NetworkOptions
+from importance_lab.scenes.sim import SceneError
 
 NETWORK = NetworkOptions(kind="grid", size=3, spacing=100.0, lanes=2)
 DEMAND = DemandOptions(
@@ -208,7 +208,7 @@ def test_failed_bag_write_leaves_nothing(tmp_path, monkeypatch, scenes):
     def boom(*_args, **_kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(recording.ClipMessages, "detections", boom)
+    monkeypatch.setattr(bag_writer.ClipMessages, "detections", boom)
     out = tmp_path / "out"
     with pytest.raises(RuntimeError, match="disk full"):
         _generate(out)
@@ -248,7 +248,7 @@ def test_given_network_file_without_sidewalks(tmp_path):
     it has no route for are left out with a note."""
     import subprocess as sp
 
-    from importance_node.scenes.network import sumo_binary
+    from importance_lab.scenes.network import sumo_binary
 
     net = tmp_path / "plain.net.xml"
     sp.run(

@@ -6,11 +6,12 @@ import libsumo as ts
 import numpy as np
 import pytest
 
-from importance_node.scenes import labels, sim
-from importance_node.scenes.annotators import DEFAULT_ANNOTATORS
-from importance_node.scenes.demand import write_vtypes
-from importance_node.scenes.generate import SceneSettings, label_frame
-from importance_node.scenes.network import NetworkOptions, prepare_network
+from importance_lab.scenes import sim
+from importance_lab.scenes.demand import write_vtypes
+from importance_lab.scenes.generate import SceneSettings, label_frame
+from importance_lab.scenes.ground_truth import rollouts
+from importance_lab.scenes.ground_truth.annotators import DEFAULT_ANNOTATORS
+from importance_lab.scenes.network import NetworkOptions, prepare_network
 
 
 @pytest.fixture(scope="module")
@@ -63,14 +64,14 @@ def test_blocking_lead_marked_by_every_annotator_far_parked_car_by_none(scripted
 
 def test_two_restorations_give_identical_futures(scripted):
     state, _, actors = scripted
-    tracked = [labels.Tracked(a) for a in actors]
-    labels.roll(state, labels.Variant("factual"), tracked, 10)  # warm-up restoration
-    a = labels.roll(state, labels.Variant("factual"), tracked, 100)
-    b = labels.roll(state, labels.Variant("factual"), tracked, 100)
+    tracked = [rollouts.Tracked(a) for a in actors]
+    rollouts.roll(state, rollouts.Variant("factual"), tracked, 10)  # warm-up restoration
+    a = rollouts.roll(state, rollouts.Variant("factual"), tracked, 100)
+    b = rollouts.roll(state, rollouts.Variant("factual"), tracked, 100)
     np.testing.assert_array_equal(a.ego, b.ego)
     for sid in a.objects:
         np.testing.assert_array_equal(a.objects[sid], b.objects[sid])
-    assert labels.rollout_difference(a, b) == 0.0
+    assert rollouts.rollout_difference(a, b) == 0.0
     # and the removal of the lead really changes the ego's future (the test is not vacuous)
-    removed = labels.roll(state, labels.Variant("remove", "lead"), tracked, 100)
+    removed = rollouts.roll(state, rollouts.Variant("remove", "lead"), tracked, 100)
     assert np.nanmax(np.abs(removed.ego[:, 3] - a.ego[:, 3])) > 3.0

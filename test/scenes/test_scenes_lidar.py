@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from importance_node.scenes.lidar import LidarConfig, LidarModel, boxes_to_sensor
+from importance_lab.scenes.lidar import LidarConfig, LidarModel, boxes_to_sensor
 
 
 def _inside(points, box, margin=1e-6):

@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from importance_node.scenes import ego as ego_mod
-from importance_node.scenes.annotators import (
+from importance_lab.scenes import ego as ego_mod
+from importance_lab.scenes.ground_truth.annotators import (
     DEFAULT_ANNOTATORS,
     Annotator,
     Conflict,
@@ -19,8 +19,8 @@ from importance_node.scenes.annotators import (
     rect_gap,
     ttc_series,
 )
-from importance_node.scenes.network import NetworkError, NetworkOptions, check_network
-from importance_node.scenes.sim import STEP_S, sumo_yaw
+from importance_lab.scenes.network import NetworkError, NetworkOptions, check_network
+from importance_lab.scenes.sim import STEP_S, sumo_yaw
 
 
 def test_sumo_angle_to_ros_yaw():
@@ -132,7 +132,7 @@ def test_network_options_and_check(tmp_path):
 
 def test_clip_selection_does_not_depend_on_the_hash_seed():
     code = (
-        "import numpy as np; from importance_node.scenes.ego import select_clips; "
+        "import numpy as np; from importance_lab.scenes.ego import select_clips; "
         "c = {k: m for k, m in zip(range(0, 600, 10), "
         "['turn', 'yield_pedestrian', 'lane_change', 'intersection'] * 15)}; "
         "print(select_clips(c, {}, 4, np.random.default_rng(0), 20))"
@@ -152,7 +152,7 @@ def test_clip_selection_does_not_depend_on_the_hash_seed():
 
 def test_ground_truth_code_does_not_import_the_estimator():
     code = (
-        "import sys, importance_node.scenes.generate, importance_node.tools.scenes; "
+        "import sys, importance_lab.scenes.generate, importance_lab.commands.scenes; "
         "bad = [m for m in sys.modules if m.startswith(('importance_node.estimator', "
         "'importance_node.planner', 'importance_node.scoring'))]; print(bad)"
     )

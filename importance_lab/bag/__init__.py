@@ -1,0 +1,1 @@
+"""Bags as the CARLA ROS bridge publishes them: the typestore and the topic contract."""

@@ -1,0 +1,1 @@
+"""``importance`` subcommands: each module exposes ``register(parser)``."""

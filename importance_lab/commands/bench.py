@@ -1,0 +1,80 @@
+"""``importance bench``: estimator tick latency and throughput, batched vs reference.
+
+Exit status 0 on success, 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from importance_lab.benchmark import (
+    FULL_OBJECTS,
+    FULL_POINTS,
+    Case,
+    all_cores,
+    format_table,
+    run_grid,
+    to_json,
+)
+
+
+def _ints(text: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers: {text}") from exc
+    if not values or min(values) < 0:
+        raise argparse.ArgumentTypeError(f"expected non-negative integers: {text}")
+    return values
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--objects", type=_ints, default=FULL_OBJECTS, help="e.g. 8,32,64,128")
+    parser.add_argument("--points", type=_ints, default=FULL_POINTS, help="e.g. 30000,120000")
+    parser.add_argument("--threads", type=_ints, default=None,
+                        help="torch thread counts (default: 1 and all cores)")  # fmt: skip
+    parser.add_argument("--repeats", type=int, default=50, help="timed ticks per batched case")
+    parser.add_argument("--reference-repeats", type=int, default=5,
+                        help="timed ticks per reference case")  # fmt: skip
+    parser.add_argument("--no-reference", action="store_true", help="skip the reference")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="8 and 64 objects, 30k and 120k points, 1 thread, few repeats",
+    )
+    parser.add_argument("--output", type=Path, default=None, help="write results as JSON here")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    objects, points, repeats, ref_repeats = (
+        args.objects,
+        args.points,
+        args.repeats,
+        args.reference_repeats,
+    )
+    threads = args.threads or (1, all_cores())
+    if args.quick:
+        objects, points, threads = (8, 64), (30_000, 120_000), args.threads or (1,)
+        repeats, ref_repeats = min(repeats, 10), min(ref_repeats, 2)
+    if repeats < 1 or ref_repeats < 1 or 0 in threads:
+        print("repeats and threads must be >= 1", file=sys.stderr)
+        return 2
+
+    def progress(case: Case) -> None:
+        name = f"{case.implementation} threads={case.threads} objects={case.objects}"
+        line = f"  {name} points={case.points}: p50 {case.p50_ms:.2f} ms"
+        print(line, file=sys.stderr, flush=True)
+
+    cases = run_grid(
+        objects, points, threads, repeats, ref_repeats, not args.no_reference, progress
+    )
+    print(format_table(cases))
+    if args.output is not None:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        args.output.write_text(json.dumps(to_json(cases), indent=2) + "\n")
+        print(f"wrote {args.output}")
+    return 0

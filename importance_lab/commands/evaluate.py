@@ -1,0 +1,106 @@
+"""``importance eval PATH...``: score labelled bags (or recordings of the node) like the paper.
+
+Exit status: 0 when every scene was evaluated, 1 when any failed (each listed by name),
+2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from importance_lab.evaluation.calibrate import overlap_warning
+from importance_lab.evaluation.params import NODE_NAME, node_values
+from importance_lab.evaluation.pipeline import (
+    evaluate_offline,
+    evaluate_published,
+    print_evaluation,
+    write_report,
+)
+from importance_lab.evaluation.replay import ReplaySettings
+from importance_lab.evaluation.tables import FULL
+from importance_lab.evaluation.variants import VARIANTS
+from importance_node.parameters import estimator_config
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "paths",
+        nargs="+",
+        type=Path,
+        help="bag folders or folders of bags, each with <bag>.labels.csv beside it",
+    )
+    parser.add_argument(
+        "--published",
+        type=Path,
+        metavar="RECORDING",
+        help="evaluate what the node published instead of replaying: a bag "
+        "recorded by 'importance record' (one source bag) or a folder of "
+        "recordings named after the scenes",
+    )
+    parser.add_argument(
+        "--topic",
+        help="result topic in the recording (default: the only "
+        "importance_msgs/ObjectImportanceArray topic)",
+    )
+    parser.add_argument(
+        "--params-file",
+        type=Path,
+        action="append",
+        help="node parameter YAML to evaluate with (repeatable, applied in order, as for "
+        "the node; e.g. config/estimator.yaml then config/calibration.yaml)",
+    )
+    parser.add_argument("--node-name", default=NODE_NAME, help="node name in --params-file")
+    parser.add_argument(
+        "--no-ablations",
+        action="store_true",
+        help="replay only the full method (no ablation rows)",
+    )
+    parser.add_argument("--no-pictures", action="store_true", help="skip bird's-eye PNGs")
+    parser.add_argument(
+        "--cache",
+        type=Path,
+        help="keep per-scene replay records here and reuse them while bag, labels, "
+        "configuration and settings are unchanged (resumable long evaluations)",
+    )
+    parser.add_argument(
+        "--jobs",
+        "-j",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes for the replays (default: CPU count)",
+    )
+    parser.add_argument(
+        "--out", type=Path, help="write the report (tables, curves, pictures) here"
+    )
+    parser.set_defaults(func=run)  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.jobs < 1:
+        print("--jobs must be >= 1", file=sys.stderr)
+        return 2
+    if args.published is not None:
+        evaluation = evaluate_published(args.paths, args.published, args.topic)
+    else:
+        try:
+            values = node_values(args.params_file, args.node_name)
+            config, settings = estimator_config(values), ReplaySettings.from_node(values)
+        except (OSError, ValueError) as err:
+            print(f"cannot use --params-file: {err}", file=sys.stderr)
+            return 2
+        variants = (FULL,) if args.no_ablations else VARIANTS
+        pictures = args.out is not None and not args.no_pictures
+        evaluation = evaluate_offline(
+            args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
+        )
+    print_evaluation(evaluation)
+    for path in args.params_file or []:
+        warning = overlap_warning(path, evaluation.scenes)
+        if warning:
+            print(warning)
+    if args.out is not None:
+        print(f"report: {write_report(evaluation, args.out, args.paths).resolve()}")
+    return evaluation.exit_code

@@ -1,0 +1,52 @@
+"""``importance play BAG``: publish a rosbag2 bag over DDS with its recorded timing."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", type=Path, help="rosbag2 folder (MCAP or sqlite3)")
+    parser.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
+    parser.add_argument("--clock", action="store_true", help="publish /clock from bag time")
+    parser.add_argument("--clock-hz", type=float, default=100.0, help="/clock rate [Hz]")
+    parser.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    parser.add_argument(
+        "--wait-for-subscribers",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="wait at most this long until every played topic has a subscriber",
+    )
+    parser.add_argument("--delay", type=float, default=0.0, help="[s] pause before playing")
+    parser.add_argument(
+        "--linger", type=float, default=0.5, help="[s] stay up after the last message"
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from importance_lab.dds.player import PlayOptions, play
+
+    if not (args.bag / "metadata.yaml").is_file():
+        print(f"play: {args.bag} is not a rosbag2 folder (no metadata.yaml)", file=sys.stderr)
+        return 2
+    options = PlayOptions(
+        rate=args.rate,
+        clock=args.clock,
+        clock_hz=args.clock_hz,
+        topics=args.topics,
+        wait_for_subscribers=args.wait_for_subscribers,
+        start_delay=args.delay,
+    )
+    try:
+        count = play(args.bag, options, linger=args.linger)
+    except ValueError as err:
+        print(f"play: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    print(f"play: published {count} messages from {args.bag}")
+    return 0

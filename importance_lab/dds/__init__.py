@@ -1,0 +1,1 @@
+"""DDS tools: a bag player and recorder, and the live-node bench."""

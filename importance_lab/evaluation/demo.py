@@ -1,0 +1,145 @@
+"""``make demo``: the bundled scenes through the live node over DDS, scored like the paper.
+
+1. every labelled bag under ``--bags`` is played by ``importance play`` to the running
+   ``estimator`` node while ``importance record`` records the node's
+   ``/importance_estimator/objects`` (three processes per scene, see :mod:`.live`);
+2. the recordings are scored (:func:`pipeline.evaluate_published`): Everything Important,
+   Inverse Distance and our method as published;
+3. the same bags are replayed offline (worker processes) for the rows the wire cannot
+   carry (dataset-pooled normalization, ablations) and the bird's-eye pictures, and the
+   published scores are checked to equal the offline replay object by object;
+4. the tables are printed and written with the pictures into ``--out``, whose path is
+   printed last.
+
+Exit status 0 when every scene went through and published == offline; 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from importance_lab.evaluation.live import Monitor, ros_environment, run_scene
+from importance_lab.evaluation.methods import ObjectRecord
+from importance_lab.evaluation.params import node_values
+from importance_lab.evaluation.pipeline import (
+    Evaluation,
+    evaluate_offline,
+    evaluate_published,
+    print_evaluation,
+    write_report,
+)
+from importance_lab.evaluation.replay import ReplaySettings
+from importance_lab.evaluation.runner import find_bags, load_scene_labels
+from importance_lab.evaluation.tables import EVERYTHING, FULL, INVERSE_DISTANCE, LIVE, Table
+from importance_lab.evaluation.variants import VARIANTS
+from importance_node.parameters import estimator_config
+
+DEFAULT_PARAMS = (Path("config/estimator.yaml"), Path("config/calibration.yaml"))
+WIRE_ROWS = (EVERYTHING, INVERSE_DISTANCE, LIVE)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="demo", description=__doc__.splitlines()[0])
+    p.add_argument("--bags", type=Path, default=Path("bags"), help="folder of labelled bags")
+    p.add_argument("--out", type=Path, default=Path("reports/demo"), help="report folder")
+    p.add_argument("--params-file", type=Path, action="append",
+                   help="node parameter YAMLs (default: config/estimator.yaml and "
+                   "config/calibration.yaml where they exist)")  # fmt: skip
+    p.add_argument("--rate", type=float, default=0.5,
+                   help="playback speed factor (default 0.5: headroom so a loaded machine "
+                   "does not make the node drop sweeps)")  # fmt: skip
+    p.add_argument("--jobs", "-j", type=int, default=os.cpu_count() or 1,
+                   help="worker processes for the offline replay")  # fmt: skip
+    p.add_argument("--no-ablations", action="store_true", help="skip the ablation replays")
+    return p.parse_args(argv)
+
+
+def live_runs(bags: list[Path], out: Path, params: list[Path], settings: ReplaySettings,
+              rate: float) -> list[str]:  # fmt: skip
+    """Every scene through the node; returns failures by scene and error name."""
+    failures: list[str] = []
+    monitor = Monitor()
+    try:
+        for i, bag in enumerate(bags, 1):
+            try:
+                last = max(load_scene_labels(bag).stamps)
+                done = run_scene(bag, last, out, params, monitor, settings, rate)
+            except Exception as exc:  # reported by name; the other scenes go on
+                failures.append(f"{bag} [live] {type(exc).__name__}: {exc}")
+                print(f"[{i}/{len(bags)}] {bag.name} live: FAILED {failures[-1]}", file=sys.stderr)
+                continue
+            print(f"[{i}/{len(bags)}] {bag.name} live: {done.results_seen} results "
+                  f"({done.seconds:.1f} s)", file=sys.stderr)  # fmt: skip
+    finally:
+        monitor.close()
+    return failures
+
+
+def compare(published: list[ObjectRecord], offline: list[ObjectRecord]) -> list[str]:
+    """Objects whose published label, importance or distance differ from the replay."""
+    key = {(r.scene, r.stamp_ns, r.object_id): r for r in offline}
+    diffs = []
+    for r in published:
+        o = key.get((r.scene, r.stamp_ns, r.object_id))
+        if o is None or (o.label, o.importance, o.distance) != (r.label, r.importance, r.distance):
+            got = "missing offline" if o is None else f"offline {o.importance!r}"
+            diffs.append(f"{r.scene} {r.object_id}: published {r.importance!r}, {got}")
+    published_keys = {(r.scene, r.stamp_ns, r.object_id) for r in published}
+    diffs += [f"{k[0]} {k[2]}: not published" for k in key if k not in published_keys]
+    return diffs
+
+
+def merge(published: Evaluation, offline: Evaluation) -> list[Table]:
+    """Offline tables whose wire rows are replaced by the rows scored from the recordings."""
+    by_key = {t.key: t for t in published.tables}
+    merged = []
+    for table in offline.tables:
+        wire = {r.method: r for r in by_key[table.key].rows} if table.key in by_key else {}
+        rows = tuple(wire.get(r.method, r) if r.method in WIRE_ROWS else r for r in table.rows)
+        title = table.title + (" [rows 1-3: the node's output over DDS]" if wire else "")
+        merged.append(Table(table.key, title, rows))
+    return merged
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    start = time.perf_counter()
+    out = args.out.resolve()
+    for sub in ("recordings", "logs", "scenes"):
+        shutil.rmtree(out / sub, ignore_errors=True)  # this demo's own earlier output
+    ros_environment(out / "logs" / "ros")
+    params = args.params_file or [p for p in DEFAULT_PARAMS if p.is_file()]
+    values = node_values(params)
+    settings, config = ReplaySettings.from_node(values), estimator_config(values)
+    bags = find_bags([args.bags])
+    print(f"demo: {len(bags)} scenes from {args.bags}, params {[str(p) for p in params]}, "
+          f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}", file=sys.stderr)  # fmt: skip
+    live_failures = live_runs(bags, out, params, settings, args.rate)
+    live_s = time.perf_counter() - start
+    published = evaluate_published(bags, out / "recordings")
+    variants = (FULL,) if args.no_ablations else VARIANTS
+    offline = evaluate_offline(bags, config, variants, args.jobs, True, settings)
+    diffs = compare(published.records.get(FULL, []), offline.records.get(FULL, []))
+    offline.tables = merge(published, offline)
+    offline.failures = live_failures + published.failures + offline.failures
+    offline.failures += [f"published != offline replay: {d}" for d in diffs]
+    print_evaluation(offline)
+    n = len(published.records.get(FULL, []))
+    check = f"published == offline replay for all {n} labelled objects" if not diffs else (
+        f"published != offline replay for {len(diffs)} objects")  # fmt: skip
+    seconds = time.perf_counter() - start
+    header = (f"make demo: {len(bags)} scenes, live DDS part {live_s:.0f} s, total {seconds:.0f} s"
+              f"\n{check}\nparams: {' '.join(map(str, params)) or 'defaults'}")  # fmt: skip
+    report = write_report(offline, out, bags, header)
+    print(f"{check}\ndemo wall time {seconds:.0f} s (live DDS part {live_s:.0f} s)")
+    print(f"report: {report}")
+    return 1 if offline.failures or n == 0 else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

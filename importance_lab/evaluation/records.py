@@ -1,0 +1,86 @@
+"""Turning one scene's per-object outputs at its annotation frames into labelled records.
+
+Both sources, the offline replay and a recording of what the node published, reduce to
+``{stamp_ns: {object_id: ObjectOutput}}``; :func:`scene_records` joins that with the
+labels, drops ignored objects (paper rule) and raises :class:`MissingFrameError` /
+:class:`MissingObjectError` naming the scene, stamp and ids that are not there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from importance_lab.evaluation.errors import MissingFrameError, MissingObjectError
+from importance_lab.evaluation.labels import SceneLabels
+from importance_lab.evaluation.methods import ObjectRecord
+
+
+@dataclass(frozen=True)
+class ObjectOutput:
+    """What the estimator said about one object at one frame.
+
+    :param distance: [m] ground-plane distance of the box centre from the ego origin.
+    :param importance: as published (float32 on the wire).
+    :param removal_raw: plan deviation [m], NaN without LiDAR points; None if unknown.
+    :param perturbation_raw: ``-index`` of the earliest conflict; None if unknown.
+    """
+
+    distance: float
+    importance: float
+    removal_raw: float | None = None
+    perturbation_raw: float | None = None
+
+
+FrameOutputs = dict[int, dict[str, ObjectOutput]]
+
+
+def as_float32(value: float) -> float:
+    """The value a float32 message field carries (how the node publishes importance)."""
+    return float(np.float32(value))
+
+
+def scene_records(labels: SceneLabels, outputs: FrameOutputs, source: str) -> list[ObjectRecord]:
+    """Labelled, not-ignored objects of one scene with their outputs, in labels order.
+
+    :param source: bag or recording path, for the error messages.
+    :raises MissingFrameError: an annotation stamp without outputs.
+    :raises MissingObjectError: labelled ids absent from their frame (all listed).
+    """
+    missing_frames = [s for s in labels.stamps if s not in outputs]
+    if missing_frames:
+        raise MissingFrameError(
+            f"{source}: no result at annotation stamp(s) {missing_frames} of scene "
+            f"{labels.scene} (no LiDAR sweep with that header stamp was processed)"
+        )
+    absent = [
+        f"{r.object_id}@{r.annotation_stamp_ns}"
+        for r in labels.rows
+        if r.object_id not in outputs[r.annotation_stamp_ns]
+    ]
+    if absent:
+        raise MissingObjectError(
+            f"{source}: labelled object(s) {', '.join(absent)} of scene {labels.scene} "
+            "are not among the objects of their annotation frame"
+        )
+    records = []
+    for r in labels.rows:
+        label = r.label
+        if label is None:
+            continue
+        out = outputs[r.annotation_stamp_ns][r.object_id]
+        records.append(
+            ObjectRecord(
+                scene=labels.scene,
+                stamp_ns=r.annotation_stamp_ns,
+                object_id=r.object_id,
+                object_class=r.object_class,
+                label=label,
+                distance=out.distance,
+                importance=out.importance,
+                removal_raw=out.removal_raw,
+                perturbation_raw=out.perturbation_raw,
+            )
+        )
+    return records

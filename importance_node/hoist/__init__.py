@@ -1,4 +1,0 @@
-"""HOIST (the paper's dataset) -> bags and labels files our evaluation reads.
-
-See ``docs/hoist.md``; entry point :func:`importance_node.hoist.convert.convert`.
-"""

@@ -1,1 +1,0 @@
-"""Reusable synthetic inputs for tests and benchmarks."""

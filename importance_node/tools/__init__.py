@@ -1,1 +1,0 @@
-"""Thin argparse front ends of the ``importance`` subcommands; logic lives elsewhere."""
