@@ -1,0 +1,204 @@
+"""The layers point down only (docs/architecture.md), checked on the import graph and on a
+running estimator process.
+
+Static rules, over every ``import`` statement (lazy ones inside functions included):
+
+* nothing in ``importance_node/`` imports ``importance_lab``;
+* nothing outside ``importance_node/ros/`` imports ``importance_node.ros`` (tests excluded);
+* ``msg_adapters/`` imports only ``importance_node.core``, itself, ROS message packages
+  (``<pkg>.msg``), numpy and the standard library.
+
+Dynamic rule: a started ``estimator`` (``importance_node.ros.main``) has none of SUMO,
+scikit-learn, matplotlib or the lab (HOIST included) in ``sys.modules``.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGES = ("importance_node", "importance_lab", "msg_adapters")
+# Modules a running node must not load: the offline side and its heavy dependencies.
+FORBIDDEN_AT_RUNTIME = ("sumolib", "traci", "libsumo", "sklearn", "matplotlib", "importance_lab")
+
+
+def _module_name(path: Path, root: Path) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def imports_of(path: Path, root: Path) -> Iterator[str]:
+    """Absolute names of every module ``path`` imports (relative imports resolved)."""
+    module = _module_name(path, root)
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                prefix = ".".join(base)
+                name = f"{prefix}.{node.module}" if node.module else prefix
+            else:
+                name = node.module or ""
+            yield name
+            # ``from pkg import sub`` may name a submodule: count it as imported too.
+            yield from (f"{name}.{alias.name}" for alias in node.names)
+
+
+def import_graph(root: Path, packages: tuple[str, ...] = PACKAGES) -> dict[str, set[str]]:
+    """File (relative to ``root``) -> imported module names, for every file of ``packages``."""
+    graph: dict[str, set[str]] = {}
+    for pkg in packages:
+        for path in sorted((root / pkg).rglob("*.py")):
+            graph[path.relative_to(root).as_posix()] = set(imports_of(path, root))
+    return graph
+
+
+def _under(name: str, package: str) -> bool:
+    return name == package or name.startswith(package + ".")
+
+
+def _adapter_may_import(name: str) -> bool:
+    top = name.split(".")[0]
+    return (
+        _under(name, "importance_node.core")
+        or top in ("msg_adapters", "numpy")
+        or top in sys.stdlib_module_names
+        or name.split(".")[1:2] == ["msg"]  # ROS message packages: ``<pkg>.msg``
+    )
+
+
+def violations(graph: dict[str, set[str]]) -> list[str]:
+    """Every import that breaks a layer rule, as ``file: imported name (rule)``."""
+    found = []
+    for file, names in sorted(graph.items()):
+        for name in sorted(names):
+            if file.startswith("importance_node/") and _under(name, "importance_lab"):
+                found.append(f"{file}: {name} (the runtime never imports the lab)")
+            if not file.startswith("importance_node/ros/") and _under(name, "importance_node.ros"):
+                found.append(f"{file}: {name} (only importance_node/ros/ uses the node wiring)")
+            if file.startswith("msg_adapters/") and not _adapter_may_import(name):
+                found.append(f"{file}: {name} (adapters use only core types and messages)")
+    return found
+
+
+def test_layers_point_down() -> None:
+    graph = import_graph(ROOT)
+    assert len(graph) > 100, "the scan found too few files"
+    assert violations(graph) == []
+
+
+def _write(root: Path, rel: str, text: str) -> None:
+    path = root / rel
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(textwrap.dedent(text))
+
+
+def test_the_checker_sees_each_kind_of_violation(tmp_path: Path) -> None:
+    """Each rule, broken once in a throw-away tree, is reported (so the test above can fail)."""
+    _write(tmp_path, "importance_node/__init__.py", "")
+    _write(tmp_path, "importance_node/ros/__init__.py", "")
+    _write(tmp_path, "importance_node/ros/node.py", "from . import qos\n")
+    _write(tmp_path, "importance_node/estimator.py", "def f():\n    import importance_lab.x\n")
+    _write(tmp_path, "importance_node/core/types.py", "from ..ros import qos\n")
+    _write(tmp_path, "importance_lab/__init__.py", "from importance_node.ros import qos\n")
+    _write(tmp_path, "msg_adapters/__init__.py", "")
+    _write(tmp_path, "msg_adapters/ok.py", "import math\nfrom nav_msgs.msg import Path\n")
+    _write(tmp_path, "msg_adapters/bad.py", "from importance_node.planner import idm\n")
+    _write(tmp_path, "msg_adapters/worse.py", "import torch\n")
+    found = violations(import_graph(tmp_path))
+    assert found == [
+        "importance_lab/__init__.py: importance_node.ros (only importance_node/ros/ uses the "
+        "node wiring)",
+        "importance_lab/__init__.py: importance_node.ros.qos (only importance_node/ros/ uses "
+        "the node wiring)",
+        "importance_node/core/types.py: importance_node.ros (only importance_node/ros/ uses "
+        "the node wiring)",
+        "importance_node/core/types.py: importance_node.ros.qos (only importance_node/ros/ "
+        "uses the node wiring)",
+        "importance_node/estimator.py: importance_lab.x (the runtime never imports the lab)",
+        "msg_adapters/bad.py: importance_node.planner (adapters use only core types and messages)",
+        "msg_adapters/bad.py: importance_node.planner.idm (adapters use only core types and "
+        "messages)",
+        "msg_adapters/worse.py: torch (adapters use only core types and messages)",
+    ]
+
+
+# Runs the real entry point; once its executor has spun for a while, prints the loaded
+# modules and shuts the node down the way Ctrl-C or a launch system would.
+WRAPPER = """
+import json, sys, threading, time
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from importance_node.ros import main
+
+spinning = threading.Event()
+original = MultiThreadedExecutor.spin
+
+def spin(self, *args, **kwargs):
+    spinning.set()
+    return original(self, *args, **kwargs)
+
+MultiThreadedExecutor.spin = spin
+
+def report():
+    if spinning.wait(120):
+        time.sleep(1.5)
+        print("MODULES " + json.dumps(sorted(sys.modules)), flush=True)
+    rclpy.try_shutdown()
+
+threading.Thread(target=report, daemon=True).start()
+sys.exit(main.main(sys.argv[1:]))
+"""
+
+
+def loaded_modules_of_running_node(extra_code: str = "") -> list[str]:
+    """``sorted(sys.modules)`` of an estimator process that is spinning."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = subprocess.run(
+        [sys.executable, "-c", extra_code + WRAPPER, "--ros-args", "-r", "__node:=layer_probe"],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        cwd=ROOT,
+        env=env,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    lines = [ln for ln in run.stdout.splitlines() if ln.startswith("MODULES ")]
+    assert lines, f"the node never spun:\n{run.stdout[-2000:]}\n{run.stderr[-2000:]}"
+    modules: list[str] = json.loads(lines[-1].removeprefix("MODULES "))
+    return modules
+
+
+def offline_modules(modules: list[str]) -> list[str]:
+    return [m for m in modules if any(_under(m, f) for f in FORBIDDEN_AT_RUNTIME)]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_running_node_loads_no_offline_code() -> None:
+    modules = loaded_modules_of_running_node()
+    # The node really ran its estimator (warm-up tick) and its wiring.
+    assert "importance_node.ros.node" in modules
+    assert "importance_node.scoring.batched" in modules
+    assert offline_modules(modules) == []
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_running_node_check_sees_an_offline_import() -> None:
+    """The same probe with one lab module imported into the process reports it."""
+    modules = loaded_modules_of_running_node("import importance_lab.hoist.boxes\n")
+    assert "importance_lab.hoist.boxes" in offline_modules(modules)
