@@ -5,8 +5,7 @@ A bag ``bags/<scene>/`` has its labels in ``bags/<scene>.labels.csv``: header ex
 object. ``marks`` is how many of the ``annotators`` (N, the same for every row of a scene)
 marked the object important.
 
-Label rule (``get_consensus_score.py``): important if ``marks >= floor(0.6 N)``, not
-important if ``marks <= floor(0.2 N)``, otherwise ignored (dropped from every list).
+Rows are labelled by :func:`importance_lab.label_rule.label_rule` (the paper's rule).
 
 Every problem raises a subclass of :class:`LabelsError` naming the file, the line and
 what is wrong, so a broken file is never half-read.
@@ -15,9 +14,10 @@ what is wrong, so a broken file is never half-read.
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
+
+from importance_lab.label_rule import label_rule
 
 HEADER = ("scene", "annotation_stamp_ns", "object_id", "class", "marks", "annotators")
 CLASSES = ("vehicle", "pedestrian", "cyclist", "unknown")
@@ -72,7 +72,7 @@ class LabelRow:
 
     @property
     def label(self) -> int | None:
-        """1 important, 0 not important, None ignored (see :func:`label_rule`)."""
+        """1 important, 0 not important, None ignored (the paper's rule)."""
         return label_rule(self.marks, self.annotators)
 
 
@@ -88,25 +88,6 @@ class SceneLabels:
     def stamps(self) -> tuple[int, ...]:
         """Annotation frames of the scene, ascending [ns]."""
         return tuple(sorted({r.annotation_stamp_ns for r in self.rows}))
-
-
-def label_rule(marks: int, annotators: int) -> int | None:
-    """The authors' ground truth from a mark count: 1, 0, or None (ignored).
-
-    ``floor(0.6 N)`` and ``floor(0.2 N)`` as ``int(0.6 * N)`` in the official code; at
-    N = 5: >= 3 important, <= 1 not, 2 ignored.
-
-    :raises ValueError: for N < 1 or marks outside 0..N.
-    """
-    if annotators < 1 or not 0 <= marks <= annotators:
-        raise ValueError(
-            f"need 0 <= marks <= annotators and annotators >= 1, got {marks}/{annotators}"
-        )
-    if marks >= math.floor(0.6 * annotators):
-        return 1
-    if marks <= math.floor(0.2 * annotators):
-        return 0
-    return None
 
 
 def labels_path_for(bag: Path) -> Path:

@@ -18,6 +18,7 @@ from importance_lab.hoist.boxes import actor_kind, authors_type
 from importance_lab.hoist.geometry import bev_pixels, in_view
 from importance_lab.hoist.outputs import LabelledObject
 from importance_lab.hoist.removal import RemovalData
+from importance_lab.label_rule import label_counts as rule_counts
 
 
 def label_class(type_id: str) -> str:
@@ -29,11 +30,7 @@ def label_class(type_id: str) -> str:
 
 def label_counts(objects: list[LabelledObject], annotators: int) -> tuple[int, int, int]:
     """``(important, unimportant, ignored)`` under the paper's rule (marks clipped to N)."""
-    hi, lo = math.floor(0.6 * annotators), math.floor(0.2 * annotators)
-    marks = [min(o.box_marks, annotators) for o in objects]
-    important = sum(m >= hi for m in marks)
-    unimportant = sum(m <= lo and m < hi for m in marks)
-    return important, unimportant, len(objects) - important - unimportant
+    return rule_counts((min(o.box_marks, annotators) for o in objects), annotators)
 
 
 def bev_check(frame: Frame, hero: int, removal: RemovalData) -> float | None:

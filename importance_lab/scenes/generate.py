@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from importance_lab.label_rule import label_counts
 from importance_lab.scenes import ego as ego_mod
 from importance_lab.scenes import sim
 from importance_lab.scenes.bag_writer import scan, write_bag
@@ -221,6 +222,7 @@ def _make_scene(
         shutil.rmtree(out / name, ignore_errors=True)
         raise
     n_ann = len(annotators)
+    important, unimportant, _ = label_counts((r.marks for r in rows), n_ann)
     classes = [r.object_class for r in rows]
     cfg = model.config
     return SceneRecord(
@@ -236,8 +238,8 @@ def _make_scene(
         pedestrians=classes.count("pedestrian"),
         cyclists=classes.count("cyclist"),
         labelled=len(rows),
-        important=sum(r.marks >= math.floor(0.6 * n_ann) for r in rows),
-        unimportant=sum(r.marks <= math.floor(0.2 * n_ann) for r in rows),
+        important=important,
+        unimportant=unimportant,
         annotators=n_ann,
         lidar_channels=cfg.channels,
         lidar_azimuth_steps=cfg.azimuth_steps,

@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
+from importance_lab.label_rule import IMPORTANT, UNIMPORTANT, label_rule
+
 LABEL_HEADER = ("scene", "annotation_stamp_ns", "object_id", "class", "marks", "annotators")
 # Detection3D class id -> label class
 LABEL_CLASS = {
@@ -131,19 +133,21 @@ def label_class(kind: str) -> str:
     return LABEL_CLASS.get(kind, "unknown")
 
 
+# Column of each verdict in the per-group tallies: important, unimportant, ignored.
+VERDICT_COLUMN = {IMPORTANT: 0, UNIMPORTANT: 1, None: 2}
+
+
 def summarize(folder: Path) -> str:
     """Label distribution of a scene folder: share important per class and per manoeuvre.
 
-    Uses the paper's rule: important if marks >= floor(0.6 N), unimportant if
-    marks <= floor(0.2 N), ignored in between.
+    Uses the paper's rule (:func:`importance_lab.label_rule.label_rule`).
     """
     records = read_index(folder / "index.csv")
     by_class: dict[str, list[int]] = {}
     by_maneuver: dict[str, list[int]] = {}
     for rec in records:
         for row in read_labels(folder / f"{rec.scene}.labels.csv"):
-            n = row.annotators
-            verdict = 0 if row.marks >= n * 6 // 10 else 1 if row.marks <= n * 2 // 10 else 2
+            verdict = VERDICT_COLUMN[label_rule(row.marks, row.annotators)]
             for key, table in ((row.object_class, by_class), (rec.maneuver, by_maneuver)):
                 table.setdefault(key, [0, 0, 0])[verdict] += 1
     lines = [

@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 from importance_lab.evaluation import labels as lb
+from importance_lab.label_rule import label_counts, label_rule
 
 GOOD_ROWS = [
     "s1,100,7,vehicle,4,5",
@@ -25,12 +26,17 @@ GOOD_ROWS = [
     ],
 )
 def test_label_rule(n, expected):
-    assert [lb.label_rule(m, n) for m in range(n + 1)] == expected
+    assert [label_rule(m, n) for m in range(n + 1)] == expected
+
+
+def test_label_counts_follow_the_rule():
+    assert label_counts([0, 1, 2, 3, 4, 5], 5) == (3, 2, 1)
+    assert label_counts([], 5) == (0, 0, 0)
 
 
 def test_label_rule_rejects_impossible_counts():
     with pytest.raises(ValueError):
-        lb.label_rule(6, 5)
+        label_rule(6, 5)
 
 
 def _write(tmp_path: Path, lines: list[str], name: str = "s1") -> Path:
