@@ -24,6 +24,7 @@ from matplotlib.colors import Colormap, Normalize
 from matplotlib.patches import Polygon
 
 from importance_lab.evaluation.labels import LabelRow
+from importance_lab.footprint import box_corners
 from importance_node.core.types import ImportanceResult, TickInput
 
 VIEW_FORWARD = (-20.0, 60.0)  # [m] ego x range drawn
@@ -46,13 +47,6 @@ class SceneFrame:
     labels: tuple[LabelRow, ...]
 
 
-def _corners(box: np.ndarray) -> np.ndarray:
-    x, y, _, length, width, _, yaw = box
-    local = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [length / 2, width / 2]
-    rot = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
-    return np.asarray(local @ rot.T + [x, y])
-
-
 def _draw_xy(ax: Axes, xy: np.ndarray | None, **style: Any) -> None:
     """Plot ego-frame (K, 2) points with x up and y to the left."""
     if xy is not None and len(xy):
@@ -66,7 +60,7 @@ def _draw_objects(ax: Axes, frame: SceneFrame, cmap: Colormap) -> None:
     for oid, box in zip(objs.ids, objs.boxes, strict=True):
         score = scores.get(oid)
         value = score.importance if score is not None else 0.0
-        c = _corners(box)
+        c = box_corners(box)
         ax.add_patch(Polygon(np.c_[-c[:, 1], c[:, 0]], closed=True, fc=cmap(value),
                              ec="black", lw=0.6, alpha=0.9, zorder=3))  # fmt: skip
         row = truth.get(oid)

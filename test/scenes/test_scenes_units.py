@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from importance_lab.footprint import box_corners, corners
 from importance_lab.scenes import ego as ego_mod
 from importance_lab.scenes.ground_truth.annotators import (
     DEFAULT_ANNOTATORS,
@@ -21,6 +22,14 @@ from importance_lab.scenes.ground_truth.annotators import (
 )
 from importance_lab.scenes.network import NetworkError, NetworkOptions, check_network
 from importance_lab.scenes.sim import STEP_S, sumo_yaw
+
+
+def test_footprint_corners_rotate_with_the_box():
+    # A 4 x 2 box at (10, 5) turned 90 degrees: its front points along +y.
+    box = np.array([10.0, 5.0, 1.0, 4.0, 2.0, 1.5, math.pi / 2])
+    expected = [[9.0, 7.0], [11.0, 7.0], [11.0, 3.0], [9.0, 3.0]]
+    assert np.allclose(box_corners(box), expected)
+    assert np.allclose(corners(np.array([[10.0, 5.0, math.pi / 2, 4.0, 2.0]]))[0], expected)
 
 
 def test_sumo_angle_to_ros_yaw():

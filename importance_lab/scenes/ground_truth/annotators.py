@@ -13,8 +13,7 @@ An annotator marks an object when, within the annotator's horizon,
 
 Different annotators have different horizons, margins and tolerances, like people who
 look further ahead or keep more distance; the mark count per object then feeds the
-paper's protocol unchanged (important if marks >= floor(0.6 N), unimportant if
-marks <= floor(0.2 N)).
+paper's protocol unchanged (:mod:`importance_lab.label_rule`).
 """
 
 from __future__ import annotations
@@ -25,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from importance_lab.footprint import corners
 from importance_lab.scenes.ground_truth.rollouts import Rollout
 from importance_lab.scenes.sim import STEP_S
 
@@ -55,19 +55,6 @@ DEFAULT_ANNOTATORS: tuple[Annotator, ...] = (
     Annotator("a6_ttc_watcher", 5.0, 0.5, 3.0, 1.0, 0.5),
     Annotator("a7_far_sighted", 6.0, 2.0, 1.0, 1.5, 1.5),
 )
-
-
-def corners(boxes: FloatArray) -> FloatArray:
-    """(..., 4, 2) footprint corners of (..., 5) boxes ``x, y, yaw, length, width``."""
-    c, s = np.cos(boxes[..., 2]), np.sin(boxes[..., 2])
-    hl, hw = 0.5 * boxes[..., 3], 0.5 * boxes[..., 4]
-    sx = np.array([1.0, 1.0, -1.0, -1.0])
-    sy = np.array([1.0, -1.0, -1.0, 1.0])
-    lx = sx * hl[..., None]
-    ly = sy * hw[..., None]
-    x = boxes[..., 0, None] + lx * c[..., None] - ly * s[..., None]
-    y = boxes[..., 1, None] + lx * s[..., None] + ly * c[..., None]
-    return np.stack([x, y], axis=-1)
 
 
 def _overlap(ca: FloatArray, cb: FloatArray) -> npt.NDArray[np.bool_]:
