@@ -1,6 +1,6 @@
 """Bags as the CARLA ROS bridge publishes them: topics, frames, QoS, messages and a writer.
 
-The single place that knows the project's bag contract (``COMMON.md``), shared by the
+The single place that knows the project's bag contract (docs/interfaces.md), shared by the
 scene generator, the HOIST converter and the test fixtures:
 
 - ``/clock`` (rosgraph_msgs/Clock);

@@ -9,7 +9,7 @@ Actor origins: a CARLA vehicle's origin is the bottom centre of its box (the bri
 ``Object.pose``), a walker's origin is the centre of its box. Box centres therefore sit
 ``height/2`` above a vehicle origin and at a walker origin.
 
-BEV image (§4.3 of the notes): a camera 50 m above the hero, pitch -90 deg, 1280x720,
+BEV image (docs/paper_code_facts.md): a camera 50 m above the hero, pitch -90 deg, 1280x720,
 horizontal FOV 100 deg, so image up = hero forward; focal length ``640 / tan 50 deg``
 (about 537 px); object points projected 2 m above the actor origin.
 """

@@ -3,7 +3,7 @@
 Every leaf is a ``bool``, ``int``, ``float``, ``str`` or a tuple of ``str`` so that the
 ROS node can declare each key of :meth:`EstimatorConfig.to_flat` as a parameter and a
 YAML file can mirror the keys one for one. Defaults follow the authors' code
-(``paper_official_code.md``); the paper's text variants are options. Units: metres,
+(docs/paper_code_facts.md); the paper's text variants are options. Units: metres,
 seconds, m/s, m/s^2 unless a key says otherwise.
 
 Paper ablations as configurations (all other keys at their defaults):

@@ -1,4 +1,4 @@
-"""QoS profiles of the node's inputs and outputs (ros_interfaces.md §5.5)."""
+"""QoS profiles of the node's inputs and outputs (docs/interfaces.md, QoS)."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 The package is not installable here, so the node can only subscribe where it is installed;
 the converter reads attributes only and is tested with duck-typed messages. Conventions
-(ros_interfaces.md §3): ``object_id.uuid`` is 16 bytes -> 32 lowercase hex digits; the
+(docs/interfaces.md): ``object_id.uuid`` is 16 bytes -> 32 lowercase hex digits; the
 class is the classification with the highest probability; ``kinematics`` pose is the box
 centre; the twist is in the **object frame** and is rotated by the object yaw into the
 header frame; ``shape`` BOUNDING_BOX uses ``dimensions`` (x = length), CYLINDER

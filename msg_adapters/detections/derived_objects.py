@@ -1,6 +1,6 @@
 """``derived_object_msgs/ObjectArray`` (CARLA ROS bridge ``/carla/ego_vehicle/objects``).
 
-CARLA conventions (ros_interfaces.md §1.7): frame ``map``; ``pose`` is the **bottom centre**
+CARLA conventions (docs/interfaces.md): frame ``map``; ``pose`` is the **bottom centre**
 of the box, so the centre is lifted by half the height along the box's up axis; ``twist``
 linear is the ground velocity in the header frame; ``shape`` is a BOX with full extents.
 ``detection_level`` is never set by the bridge (always DETECTED although twist is filled),

@@ -1,4 +1,4 @@
-"""A miniature HOIST download built to the documented layout (notes §1), for the tests.
+"""A miniature HOIST download built to the layout in docs/hoist.md, for the tests.
 
 Route directory 2 (offset 17, hero 259). The annotated image ``image_3_2_30.png`` is
 frame 30, recording index 13; recording files 0..20 exist except 5 (a gap) and 19.

@@ -22,7 +22,7 @@ from importance_lab.bag.typestore import typestore  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
-# ros_interfaces notes §4: hashes of the real Jazzy packages.
+# Hashes of the released Jazzy packages (docs/interfaces.md).
 REFERENCE_HASHES = {
     "vision_msgs/msg/Detection3DArray": (
         "RIHS01_793f5eab9595ac1c0da07873cc859db42eae51f0ee76056db8562515d830e018"
