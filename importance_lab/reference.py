@@ -2,8 +2,10 @@
 
 :class:`ReferenceEstimator` is :class:`ImportanceEstimator` with stage 4 replaced by
 loops: for every object the grown-box test runs over all points, the planner is re-run
-on the reduced cloud, and every (object variant, ego variant) pair is checked on its
-own. It exists to test the batched code (they agree to 1e-6) and to measure the speed-up.
+on the reduced cloud (its own corridor search; the IDM step itself is the planner's,
+:func:`importance_node.planner.idm.idm_step`), and every (object variant, ego variant)
+pair is checked on its own. It exists to test the batched code (they agree to 1e-6)
+and to measure the speed-up.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from importance_node.core.config import EstimatorConfig, PerturbationConfig, Pla
 from importance_node.core.geometry import in_box
 from importance_node.core.types import FloatArray
 from importance_node.estimator import ImportanceEstimator
+from importance_node.planner.idm import desired_speed, rollout_floats
 
 VARIANTS = ("forecast", "hard_stop", "speed_up", "left", "right")
 
@@ -60,34 +63,11 @@ def _leader(
     return best_s - front, 0.0
 
 
-def _rollout(gap0: float, v_lead: float, speed: float, cfg: PlannerConfig) -> list[float]:
-    """IDM distances at the waypoint times, one scalar step at a time."""
-    v_des = max(cfg.target_speed, speed) if cfg.keep_current_speed else cfg.target_speed
-    v_des = min(v_des, cfg.max_speed)
-    h = cfg.dt / cfg.substeps
-    v, x, lead, out = speed, 0.0, gap0, []
-    for step in range(cfg.steps * cfg.substeps):
-        gap = max(lead - x, 1e-3)
-        s_star = cfg.min_gap + max(
-            v * cfg.headway
-            + v * (v - v_lead) / (2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)),
-            0.0,
-        )
-        acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
-        acc = min(max(acc, -cfg.max_decel), cfg.max_accel)
-        v_new = max(v + acc * h, 0.0)
-        x += 0.5 * (v + v_new) * h
-        lead += v_lead * h
-        v = v_new
-        if (step + 1) % cfg.substeps == 0:
-            out.append(x)
-    return out
-
-
 def reference_plan(points: FloatArray, scene: Scene, config: EstimatorConfig) -> FloatArray:
     """(K, 2) plan of one observation (the given points)."""
     gap, v_lead = _leader(points, scene, config.planner, config.removal.margin)
-    dist = _rollout(gap, v_lead, scene.speed, config.planner)
+    cfg = config.planner
+    dist = rollout_floats(gap, v_lead, scene.speed, desired_speed(cfg, scene.speed), cfg)
     cum = np.arange(len(scene.path)) * scene.path_step
     return np.array([[np.interp(d, cum, scene.path[:, 0]), np.interp(d, cum, scene.path[:, 1])]
                      for d in dist])  # fmt: skip

@@ -10,9 +10,9 @@ and each row's leader is a masked minimum over the corridor points it keeps.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TypeVar
 
-import numpy as np
-import numpy.typing as npt
 import torch
 
 from importance_node.core.config import PlannerConfig
@@ -100,55 +100,73 @@ def corridor_points(
     return idx[near], s[near], tangent[near]
 
 
-def _idm_scalar(
-    gap0: float, v_lead: float, speed: float, v_des: float, cfg: PlannerConfig
-) -> list[float]:
-    """One IDM row in Python floats (cheaper than array ops for a handful of rows)."""
+Num = TypeVar("Num", float, torch.Tensor)
+Bound = Callable[[Num, float], Num]
+
+
+def desired_speed(cfg: PlannerConfig, speed: float) -> float:
+    """[m/s] the IDM's desired speed for an ego now at ``speed``."""
+    v_des = max(cfg.target_speed, speed) if cfg.keep_current_speed else cfg.target_speed
+    return min(v_des, cfg.max_speed)
+
+
+def idm_step(
+    v: Num,
+    x: Num,
+    lead: Num,
+    v_lead: Num,
+    v_des: float,
+    cfg: PlannerConfig,
+    at_least: Bound[Num],
+    at_most: Bound[Num],
+) -> tuple[Num, Num, Num]:
+    """One IDM substep (``dt / substeps``, trapezoidal position update): the only one.
+
+    Written once for Python floats (``at_least=max``, ``at_most=min``) and for tensors
+    (``torch.clamp_min`` / ``torch.clamp_max``), with the same operations in the same order,
+    so every caller integrates identically.
+
+    :param v: ego speed [m/s]; ``x``: distance travelled [m]; ``lead``: the leader's
+        position along the path [m] (``inf`` for a free road); ``v_lead``: its speed.
+    :returns: the new ``(v, x, lead)``.
+    """
     h = cfg.dt / cfg.substeps
     sqrt_ab = 2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)
+    gap = at_least(lead - x, 1e-3)
+    s_star = cfg.min_gap + at_least(v * cfg.headway + v * (v - v_lead) / sqrt_ab, 0.0)
+    acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
+    acc = at_most(at_least(acc, -cfg.max_decel), cfg.max_accel)
+    v_new = at_least(v + acc * h, 0.0)
+    return v_new, x + 0.5 * (v + v_new) * h, lead + v_lead * h
+
+
+def rollout_floats(
+    gap0: float, v_lead: float, speed: float, v_des: float, cfg: PlannerConfig
+) -> list[float]:
+    """One IDM rollout in Python floats: distance [m] at each waypoint time."""
     v, x, lead, out = speed, 0.0, gap0, []
     for step in range(cfg.steps * cfg.substeps):
-        gap = max(lead - x, 1e-3)
-        s_star = cfg.min_gap + max(v * cfg.headway + v * (v - v_lead) / sqrt_ab, 0.0)
-        acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
-        acc = min(max(acc, -cfg.max_decel), cfg.max_accel)
-        v_new = max(v + acc * h, 0.0)
-        x = x + 0.5 * (v + v_new) * h
-        lead = lead + v_lead * h
-        v = v_new
+        v, x, lead = idm_step(v, x, lead, v_lead, v_des, cfg, max, min)
         if (step + 1) % cfg.substeps == 0:
             out.append(x)
     return out
 
 
-def _idm_arrays(
-    lead: npt.NDArray[np.float64],
-    vl: npt.NDArray[np.float64],
-    speed: float,
-    v_des: float,
-    cfg: PlannerConfig,
-) -> npt.NDArray[np.float64]:
-    """All rows at once in numpy; the same operations as :func:`_idm_scalar`."""
-    h = cfg.dt / cfg.substeps
-    sqrt_ab = 2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)
-    v = np.full_like(lead, speed)
-    x = np.zeros_like(lead)
-    out = np.empty((len(lead), cfg.steps))
+def rollout_tensors(
+    gap0: torch.Tensor, v_lead: torch.Tensor, speed: float, v_des: float, cfg: PlannerConfig
+) -> torch.Tensor:
+    """All rows at once on their device: (R,) gaps and leader speeds -> (R, K) distances."""
+    v, x, lead = torch.full_like(gap0, speed), torch.zeros_like(gap0), gap0
+    out = []
     for step in range(cfg.steps * cfg.substeps):
-        gap = np.maximum(lead - x, 1e-3)
-        s_star = cfg.min_gap + np.maximum(v * cfg.headway + v * (v - vl) / sqrt_ab, 0.0)
-        acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
-        acc = np.minimum(np.maximum(acc, -cfg.max_decel), cfg.max_accel)
-        v_new = np.maximum(v + acc * h, 0.0)
-        x = x + 0.5 * (v + v_new) * h
-        lead = lead + vl * h
-        v = v_new
+        v, x, lead = idm_step(v, x, lead, v_lead, v_des, cfg, torch.clamp_min, torch.clamp_max)
         if (step + 1) % cfg.substeps == 0:
-            out[:, (step + 1) // cfg.substeps - 1] = x
-    return out
+            out.append(x)
+    return torch.stack(out, dim=1)
 
 
-# Up to this many distinct leaders the rollout runs on Python floats.
+# On the CPU, up to this many distinct leaders roll out on Python floats (cheaper than
+# tensor ops for a handful of rows); otherwise, and on any other device, as tensors.
 SCALAR_ROWS = 8
 
 
@@ -158,22 +176,21 @@ def idm_rollout(
     """Distance travelled along the path at each waypoint time, IDM against a leader.
 
     Rows that share a leader (gap and speed) share a rollout: most removals do not
-    change the leader, so a batch of B rows usually needs a handful of rollouts, which
-    run on Python floats; many distinct leaders run as numpy arrays instead.
+    change the leader, so a batch of B rows usually needs a handful of rollouts.
 
     :param gap0: (B,) initial bumper-to-obstacle gap [m], ``inf`` for a free road.
     :param v_lead: (B,) leader speed along the path [m/s] (>= 0), constant.
-    :returns: (B, K) distance [m] at times ``(k + 1) * dt``.
+    :returns: (B, K) float64 distance [m] at times ``(k + 1) * dt``, on ``gap0``'s device.
     """
-    v_des = max(cfg.target_speed, speed) if cfg.keep_current_speed else cfg.target_speed
-    v_des = min(v_des, cfg.max_speed)
-    rows = np.stack([gap0.detach().cpu().numpy(), v_lead.detach().cpu().numpy()], axis=1)
-    unique, inverse = np.unique(rows.astype(np.float64), axis=0, return_inverse=True)
-    if len(unique) <= SCALAR_ROWS:
-        dist = np.array([_idm_scalar(g, vl, speed, v_des, cfg) for g, vl in unique.tolist()])
+    v_des = desired_speed(cfg, speed)
+    rows = torch.stack([gap0, v_lead], dim=1).to(torch.float64)
+    unique, inverse = torch.unique(rows, dim=0, return_inverse=True)
+    if unique.device.type == "cpu" and unique.shape[0] <= SCALAR_ROWS:
+        floats = [rollout_floats(g, vl, speed, v_des, cfg) for g, vl in unique.tolist()]
+        dist = torch.tensor(floats, dtype=torch.float64)
     else:
-        dist = _idm_arrays(unique[:, 0], unique[:, 1], speed, v_des, cfg)
-    return torch.from_numpy(dist[inverse.reshape(-1)]).to(gap0.device)
+        dist = rollout_tensors(unique[:, 0], unique[:, 1], speed, v_des, cfg)
+    return dist[inverse]
 
 
 def along_path(path: torch.Tensor, path_step: float, dist: torch.Tensor) -> torch.Tensor:

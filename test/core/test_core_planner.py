@@ -8,7 +8,8 @@ from importance_lab.scenarios import Actor, make_tick
 from importance_node.core.config import EstimatorConfig, PlannerConfig
 from importance_node.core.geometry import in_box
 from importance_node.estimator import ImportanceEstimator
-from importance_node.planner.idm import _idm_arrays, _idm_scalar, idm_rollout
+from importance_node.planner import idm
+from importance_node.planner.idm import idm_rollout, rollout_floats, rollout_tensors
 
 
 def test_plan_stops_behind_a_static_obstacle_and_never_reverses():
@@ -18,16 +19,24 @@ def test_plan_stops_behind_a_static_obstacle_and_never_reverses():
     assert np.all(np.diff(plan[:, 0]) >= -1e-9)
 
 
-def test_scalar_and_array_rollouts_agree():
+def test_float_and_tensor_rollouts_agree(monkeypatch):
     cfg = PlannerConfig()
     rng = np.random.default_rng(0)
     gaps, vls = rng.uniform(0.0, 60.0, 12), rng.uniform(0.0, 10.0, 12)
     gaps[0] = np.inf
-    arrays = _idm_arrays(gaps, vls, 7.0, 8.0, cfg)
+    tensors = rollout_tensors(torch.from_numpy(gaps), torch.from_numpy(vls), 7.0, 8.0, cfg)
+    assert tensors.dtype == torch.float64 and tensors.shape == (12, cfg.steps)
     for i in range(12):
-        assert np.allclose(_idm_scalar(gaps[i], vls[i], 7.0, 8.0, cfg), arrays[i], atol=1e-12)
-    out = idm_rollout(torch.from_numpy(gaps), torch.from_numpy(vls), 7.0, cfg)
-    assert torch.allclose(out, torch.from_numpy(arrays), atol=1e-12)
+        floats = rollout_floats(gaps[i], vls[i], 7.0, 8.0, cfg)
+        assert np.allclose(floats, tensors[i].numpy(), atol=1e-12)
+    # Both branches of the rollout (floats for few leaders, tensors for many) agree, and
+    # rows that share a leader share its rollout.
+    g, v = torch.from_numpy(np.r_[gaps, gaps[:3]]), torch.from_numpy(np.r_[vls, vls[:3]])
+    many = idm_rollout(g, v, 7.0, cfg)
+    monkeypatch.setattr(idm, "SCALAR_ROWS", 100)
+    few = idm_rollout(g, v, 7.0, cfg)
+    assert torch.allclose(many, few, atol=1e-12)
+    assert torch.equal(few[12:], few[:3]) and torch.equal(many[12:], many[:3])
 
 
 class _ShiftModel(torch.nn.Module):
