@@ -30,7 +30,8 @@ class TorchScriptPlanner:
         self.model.eval()
 
     def plan(self, batch: ObservationBatch) -> torch.Tensor:
-        speed = torch.tensor([batch.ego_speed], dtype=torch.float64, device=batch.points.device)
+        dev = batch.points.device
+        speed = torch.full((1,), batch.ego_speed, dtype=torch.float64, device=dev)
         with torch.no_grad():
             out = self.model(batch.points, batch.keep_mask(), batch.path, speed)
         expected = (batch.size, self.cfg.steps, 2)

@@ -1,14 +1,21 @@
-"""All counterfactuals of a tick as tensors: one planner batch, one conflict tensor."""
+"""All counterfactuals of a tick as tensors: one planner batch, one conflict tensor.
+
+Host and device meet at two edges only. :func:`to_device` takes the tick's arrays onto
+the configured device at once (with the removal membership pairs, which the grid test
+finds on the host, :func:`removal_members`); :func:`to_host` brings every result back at
+once. Everything between (removal batch, planner, plan deviations, perturbations,
+conflict search) is torch on that device, with no copy or sync to the host.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import torch
 
-from importance_node.core.batch import RawScores, Scene
+from importance_node.core import geometry
+from importance_node.core.batch import IntArray, RawScores, Scene
 from importance_node.core.config import EstimatorConfig
 from importance_node.planner.base import ObservationBatch, Planner
-from importance_node.scoring.membership import box_membership
 from importance_node.scoring.perturbation import (
     earliest_conflicts,
     ego_variants,
@@ -17,40 +24,71 @@ from importance_node.scoring.perturbation import (
 )
 
 
+def to_device(arrays: dict[str, np.ndarray], device: torch.device) -> dict[str, torch.Tensor]:
+    """The arrays as tensors on ``device``: one copy per dtype (none on the CPU)."""
+    if device.type == "cpu":
+        return {name: torch.as_tensor(a) for name, a in arrays.items()}
+    out: dict[str, torch.Tensor] = {}
+    for dtype in sorted({a.dtype.str for a in arrays.values()}):
+        names = [n for n, a in arrays.items() if a.dtype.str == dtype]
+        flat = torch.from_numpy(np.concatenate([arrays[n].ravel() for n in names])).to(device)
+        sizes = [arrays[n].size for n in names]
+        for name, part in zip(names, torch.split(flat, sizes), strict=True):
+            out[name] = part.view(arrays[name].shape)
+    return out
+
+
+def to_host(tensors: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
+    """The tensors as numpy arrays: one copy per dtype from a device (none on the CPU)."""
+    if all(t.device.type == "cpu" for t in tensors.values()):
+        return {name: t.numpy() for name, t in tensors.items()}
+    out: dict[str, np.ndarray] = {}
+    for dtype in sorted({t.dtype for t in tensors.values()}, key=str):
+        names = [n for n, t in tensors.items() if t.dtype == dtype]
+        flat = torch.cat([tensors[n].reshape(-1) for n in names]).cpu()
+        sizes = [tensors[n].numel() for n in names]
+        for name, part in zip(names, torch.split(flat, sizes), strict=True):
+            out[name] = part.view(tensors[name].shape).numpy()
+    return out
+
+
+def removal_members(scene: Scene, config: EstimatorConfig) -> tuple[IntArray, IntArray]:
+    """``(obj, pt)`` pairs of every point in an object's grown box (ground kept or not).
+
+    Index bookkeeping on the host (:func:`importance_node.core.geometry.box_membership`);
+    the pairs then travel with the rest of the tick.
+    """
+    rc = config.removal
+    if rc.ground_points:
+        return geometry.box_membership(scene.points, scene.boxes, rc.margin, rc.grid_cell)
+    above = np.flatnonzero(scene.points[:, 2] > config.planner.ground_clearance)
+    obj, pt = geometry.box_membership(scene.points[above], scene.boxes, rc.margin, rc.grid_cell)
+    return obj, above[pt]
+
+
 def removal_batch(
-    scene: Scene, config: EstimatorConfig, device: torch.device
+    scene: Scene, t: dict[str, torch.Tensor], config: EstimatorConfig
 ) -> tuple[ObservationBatch, torch.Tensor]:
     """The factual observation plus one without each visible object's points.
 
+    :param t: the tick's tensors (:func:`to_device`).
     :returns: the batch and (M,) bool, which objects got a removal row.
     """
-
-    def as_t(a: np.ndarray) -> torch.Tensor:
-        return torch.as_tensor(a, dtype=torch.float64, device=device)
-
-    points, boxes = as_t(scene.points), as_t(scene.boxes)
     rc = config.removal
-    if rc.ground_points:
-        obj, pt = box_membership(points, boxes, rc.margin, rc.grid_cell)
-    else:
-        z = scene.points[:, 2]
-        above = np.flatnonzero(z > config.planner.ground_clearance)
-        obj, pt = box_membership(as_t(scene.points[above]), boxes, rc.margin, rc.grid_cell)
-        pt = torch.from_numpy(above).to(device)[pt]
-    n_obj = boxes.shape[0]
-    counts = torch.bincount(obj, minlength=n_obj)
+    obj, boxes = t["member_object"], t["boxes"]
+    counts = torch.bincount(obj, minlength=boxes.shape[0])
     visible = counts >= rc.min_points if rc.enabled else torch.zeros_like(counts, dtype=torch.bool)
-    cf = torch.cat([torch.tensor([-1], device=device), torch.nonzero(visible).flatten()])
+    factual = torch.full((1,), -1, dtype=torch.int64, device=obj.device)
     batch = ObservationBatch(
-        points=points,
+        points=t["points"],
         member_object=obj,
-        member_point=pt,
-        cf_object=cf,
-        path=as_t(scene.path),
+        member_point=t["member_point"],
+        cf_object=torch.cat([factual, torch.nonzero(visible).flatten()]),
+        path=t["path"],
         path_step=scene.path_step,
         ego_speed=scene.speed,
         boxes=boxes,
-        velocities=as_t(scene.velocities),
+        velocities=t["velocities"],
     )
     return batch, visible
 
@@ -65,9 +103,11 @@ def removal_scores(
     sq = (diff * diff).sum(dim=(1, 2))
     dev = sq if squared else torch.sqrt(sq)
     raw = torch.full((n_obj,), float("nan"), dtype=plans.dtype, device=plans.device)
-    cf_plans = torch.full((n_obj, *plans.shape[1:]), float("nan"), dtype=plans.dtype)
+    cf_plans = torch.full(
+        (n_obj, *plans.shape[1:]), float("nan"), dtype=plans.dtype, device=plans.device
+    )
     raw[visible] = dev[rows[visible] - 1]
-    cf_plans[visible.cpu()] = plans[rows[visible]].cpu()
+    cf_plans[visible] = plans[rows[visible]]
     return raw, cf_plans
 
 
@@ -75,48 +115,60 @@ def score_batched(
     scene: Scene, config: EstimatorConfig, planner: Planner, device: torch.device
 ) -> RawScores:
     """Raw removal and perturbation results for every object of ``scene``."""
-    batch, visible = removal_batch(scene, config, device)
+    pc = config.perturbation
+    o_codes, e_codes = variant_codes(pc, pc.perturb_objects), variant_codes(pc, pc.perturb_ego)
+    obj, pt = removal_members(scene, config)
+    t = to_device(
+        {
+            "points": scene.points.astype(np.float64, copy=False),
+            "boxes": scene.boxes.astype(np.float64, copy=False),
+            "path": scene.path.astype(np.float64, copy=False),
+            "velocities": scene.velocities.astype(np.float64, copy=False),
+            "headings": scene.headings.astype(np.float64, copy=False),
+            "has_velocity": scene.has_velocity.astype(np.bool_, copy=False),
+            "member_object": obj,
+            "member_point": pt,
+            "object_codes": np.asarray(o_codes, dtype=np.int64),
+            "ego_codes": np.asarray(e_codes, dtype=np.int64),
+        },
+        device,
+    )
+    batch, visible = removal_batch(scene, t, config)
     plans = planner.plan(batch)
     raw, cf_plans = removal_scores(plans, batch, visible, config.removal.norm == "squared")
     plan = plans[0]
-    pc = config.perturbation
     n_obj, n_k = scene.boxes.shape[0], plan.shape[0]
-    nan_traj = torch.full((n_obj, n_k, 2), float("nan"), dtype=torch.float64)
-    index = torch.full((n_obj,), -1, dtype=torch.int64)
-    o_code = e_code = c_o = c_e = torch.zeros(n_obj, dtype=torch.int64)
+    nan_traj = torch.full((n_obj, n_k, 2), float("nan"), dtype=torch.float64, device=device)
+    index = torch.full((n_obj,), -1, dtype=torch.int64, device=device)
+    o_code = e_code = c_o = c_e = torch.zeros(n_obj, dtype=torch.int64, device=device)
     o_traj, e_traj = nan_traj, nan_traj.clone()
     if pc.enabled and n_obj:
         times = config.planner.dt * torch.arange(1, n_k + 1, dtype=torch.float64, device=device)
-        o_codes, e_codes = variant_codes(pc, pc.perturb_objects), variant_codes(pc, pc.perturb_ego)
         objs, static = object_variants(
-            batch.boxes[:, :2],
-            batch.velocities,
-            torch.as_tensor(scene.headings, device=device),
-            times,
-            o_codes,
-            pc,
+            batch.boxes[:, :2], batch.velocities, t["headings"], times, o_codes, pc
         )
         egos = ego_variants(plan, scene.speed, e_codes, pc)
-        usable = torch.as_tensor(scene.has_velocity, device=device)
+        usable = t["has_velocity"]
         idx, ov, ev, name_o, name_e = earliest_conflicts(objs, static, usable, egos, pc)
-        index = torch.where(usable, idx, -1).cpu()
-        o_code = torch.as_tensor(o_codes)[ov.cpu()]
-        e_code = torch.as_tensor(e_codes)[ev.cpu()]
-        c_o = torch.as_tensor(o_codes)[name_o.cpu()]
-        c_e = torch.as_tensor(e_codes)[name_e.cpu()]
+        index = torch.where(usable, idx, -1)
+        o_table, e_table = t["object_codes"], t["ego_codes"]
+        o_code, e_code, c_o, c_e = o_table[ov], e_table[ev], o_table[name_o], e_table[name_e]
         hit = (index >= 0) & (index < n_k)
         rows = torch.arange(n_obj, device=device)
-        o_traj = torch.where(hit[:, None, None], objs[rows, ov].cpu(), nan_traj)
-        e_traj = torch.where(hit[:, None, None], egos[ev].cpu(), nan_traj)
-    return RawScores(
-        plan=plan.cpu().numpy(),
-        removal_raw=raw.cpu().numpy(),
-        removal_plans=cf_plans.numpy(),
-        conflict_index=index.numpy(),
-        object_code=np.asarray(o_code.numpy(), dtype=np.int64),
-        ego_code=np.asarray(e_code.numpy(), dtype=np.int64),
-        cause_object_code=np.asarray(c_o.numpy(), dtype=np.int64),
-        cause_ego_code=np.asarray(c_e.numpy(), dtype=np.int64),
-        object_traj=o_traj.numpy(),
-        ego_traj=e_traj.numpy(),
+        o_traj = torch.where(hit[:, None, None], objs[rows, ov], nan_traj)
+        e_traj = torch.where(hit[:, None, None], egos[ev], nan_traj)
+    out = to_host(
+        {
+            "plan": plan,
+            "removal_raw": raw,
+            "removal_plans": cf_plans,
+            "conflict_index": index,
+            "object_code": o_code,
+            "ego_code": e_code,
+            "cause_object_code": c_o,
+            "cause_ego_code": c_e,
+            "object_traj": o_traj,
+            "ego_traj": e_traj,
+        }
     )
+    return RawScores(**out)

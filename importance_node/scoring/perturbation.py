@@ -115,7 +115,7 @@ def _segment_directions(seg: torch.Tensor, seg_len: torch.Tensor) -> torch.Tenso
     ar = torch.arange(seg.shape[0], device=seg.device)
     last = torch.cummax(torch.where(valid, ar, -1), dim=0).values
     unit = seg / seg_len.clamp(min=1e-9)[:, None]
-    x_axis = torch.tensor([1.0, 0.0], dtype=seg.dtype, device=seg.device)
+    x_axis = torch.eye(2, dtype=seg.dtype, device=seg.device)[0]  # made on the device
     return torch.where((last >= 0)[:, None], unit[last.clamp(min=0)], x_axis)
 
 
