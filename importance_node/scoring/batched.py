@@ -1,9 +1,9 @@
 """All counterfactuals of a tick as tensors: one planner batch, one conflict tensor.
 
 Host and device meet at two edges only. :func:`to_device` takes the tick's arrays onto
-the configured device at once (with the removal membership pairs, which the grid test
-finds on the host, :func:`removal_members`); :func:`to_host` brings every result back at
-once. Everything between (removal batch, planner, plan deviations, perturbations,
+the configured device in one copy (with the removal membership pairs, which the grid test
+finds on the host, :func:`removal_members`); :func:`to_host` brings every result back in
+one. Everything between (removal batch, planner, plan deviations, perturbations,
 conflict search) is torch on that device, with no copy or sync to the host.
 """
 
@@ -23,32 +23,71 @@ from importance_node.scoring.perturbation import (
     variant_codes,
 )
 
+# Arrays start at multiples of 8 bytes in a packed buffer, so every dtype can view its part.
+_ALIGN = 8
+
 
 def to_device(arrays: dict[str, np.ndarray], device: torch.device) -> dict[str, torch.Tensor]:
-    """The arrays as tensors on ``device``: one copy per dtype (none on the CPU)."""
+    """The arrays as tensors on ``device``: one host-to-device copy (none on the CPU)."""
     if device.type == "cpu":
         return {name: torch.as_tensor(a) for name, a in arrays.items()}
-    out: dict[str, torch.Tensor] = {}
-    for dtype in sorted({a.dtype.str for a in arrays.values()}):
-        names = [n for n, a in arrays.items() if a.dtype.str == dtype]
-        flat = torch.from_numpy(np.concatenate([arrays[n].ravel() for n in names])).to(device)
-        sizes = [arrays[n].size for n in names]
-        for name, part in zip(names, torch.split(flat, sizes), strict=True):
-            out[name] = part.view(arrays[name].shape)
-    return out
+    return unpack_tensors(pack_arrays(arrays).to(device), arrays)
 
 
 def to_host(tensors: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
-    """The tensors as numpy arrays: one copy per dtype from a device (none on the CPU)."""
+    """The tensors as numpy arrays: one device-to-host copy (none on the CPU)."""
     if all(t.device.type == "cpu" for t in tensors.values()):
         return {name: t.numpy() for name, t in tensors.items()}
-    out: dict[str, np.ndarray] = {}
-    for dtype in sorted({t.dtype for t in tensors.values()}, key=str):
-        names = [n for n, t in tensors.items() if t.dtype == dtype]
-        flat = torch.cat([tensors[n].reshape(-1) for n in names]).cpu()
-        sizes = [tensors[n].numel() for n in names]
-        for name, part in zip(names, torch.split(flat, sizes), strict=True):
-            out[name] = part.view(tensors[name].shape).numpy()
+    return unpack_arrays(pack_tensors(tensors).cpu().numpy(), tensors)
+
+
+def _layout(nbytes: list[int]) -> list[int]:
+    """Byte offsets of consecutive parts, each aligned to :data:`_ALIGN`."""
+    offsets, pos = [], 0
+    for n in nbytes:
+        offsets.append(pos)
+        pos += -(-n // _ALIGN) * _ALIGN
+    return [*offsets, pos]
+
+
+def pack_arrays(arrays: dict[str, np.ndarray]) -> torch.Tensor:
+    """All arrays' bytes in one (host) uint8 tensor, laid out by :func:`_layout`."""
+    parts = [np.ascontiguousarray(a).reshape(-1).view(np.uint8) for a in arrays.values()]
+    offsets = _layout([p.size for p in parts])
+    buffer = np.zeros(offsets[-1], dtype=np.uint8)
+    for part, start in zip(parts, offsets, strict=False):
+        buffer[start : start + part.size] = part
+    return torch.from_numpy(buffer)
+
+
+def unpack_tensors(buffer: torch.Tensor, like: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+    """Views into a :func:`pack_arrays` buffer (on any device), shaped and typed as ``like``."""
+    offsets = _layout([a.nbytes for a in like.values()])
+    out = {}
+    for (name, a), start in zip(like.items(), offsets, strict=False):
+        dtype = torch.from_numpy(np.empty(0, dtype=a.dtype)).dtype
+        out[name] = buffer[start : start + a.nbytes].view(dtype).view(a.shape)
+    return out
+
+
+def pack_tensors(tensors: dict[str, torch.Tensor]) -> torch.Tensor:
+    """All tensors' bytes in one uint8 tensor on their device, laid out by :func:`_layout`."""
+    parts = [t.contiguous().view(-1).view(torch.uint8) for t in tensors.values()]
+    offsets = _layout([p.numel() for p in parts])
+    device = next(iter(tensors.values())).device
+    buffer = torch.zeros(offsets[-1], dtype=torch.uint8, device=device)
+    for part, start in zip(parts, offsets, strict=False):
+        buffer[start : start + part.numel()] = part
+    return buffer
+
+
+def unpack_arrays(buffer: np.ndarray, like: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
+    """Arrays in a (host) :func:`pack_tensors` buffer, shaped and typed as ``like``."""
+    sizes = [t.numel() * t.element_size() for t in like.values()]
+    out = {}
+    for (name, t), start, size in zip(like.items(), _layout(sizes), sizes, strict=False):
+        dtype = torch.empty(0, dtype=t.dtype).numpy().dtype
+        out[name] = buffer[start : start + size].view(dtype).reshape(tuple(t.shape))
     return out
 
 

@@ -20,6 +20,7 @@ import torch
 from importance_lab.scenarios import random_tick
 from importance_node.estimator import ImportanceEstimator
 from importance_node.planner import idm
+from importance_node.scoring import batched
 
 # Calls from the runtime package are recorded, and from this file (to plant a crossing).
 WATCHED = (str(Path(idm.__file__).resolve().parents[1]), str(Path(__file__).resolve()))
@@ -76,3 +77,22 @@ def test_the_recorder_sees_a_crossing(crossings: list[str]) -> None:
         mp.setattr(idm, "along_path", reading_along_path)
         ImportanceEstimator().step(random_tick(3, n_objects=4, n_points=1000))
     assert "reading_along_path: item" in crossings
+
+
+def test_packed_transfers_round_trip_every_dtype_and_shape() -> None:
+    """The one-copy layout a GPU tick uses, checked on the host: bytes come back exact."""
+    rng = np.random.default_rng(1)
+    arrays = {
+        "points": rng.normal(size=(7, 4))[:, :3],  # not contiguous
+        "empty": np.zeros(0, dtype=np.int64),
+        "flags": rng.random(5) > 0.5,  # 5 bytes: the next part must be realigned
+        "ids": np.arange(3, dtype=np.int64),
+        "scalar_rows": rng.normal(size=(2, 1, 2)),
+    }
+    tensors = batched.unpack_tensors(batched.pack_arrays(arrays), arrays)
+    for name, a in arrays.items():
+        assert tensors[name].dtype == torch.from_numpy(np.empty(0, a.dtype)).dtype
+        assert np.array_equal(tensors[name].numpy(), a), name
+    back = batched.unpack_arrays(batched.pack_tensors(tensors).numpy(), tensors)
+    for name, a in arrays.items():
+        assert back[name].dtype == a.dtype and np.array_equal(back[name], a), name
