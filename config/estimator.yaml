@@ -26,7 +26,6 @@
     require_objects: true  # skip a sweep that has no objects message in tolerance
     publish_markers: true  # publish ~/markers
     diagnostics_period: 1.0  # [s] period of /diagnostics
-    seed: 0  # seed of every tick
     estimator:
       device: "cpu"  # torch device (cpu, cuda, cuda:0)
       torch_threads: 1  # torch intra-op threads set by the estimator; 0 = leave torch's

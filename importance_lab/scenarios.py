@@ -86,7 +86,7 @@ def make_tick(
         velocities=np.array(vel, dtype=np.float64).reshape(-1, 2),
     )
     ego = EgoState(pose=np.zeros(3), speed=ego_speed, yaw_rate=yaw_rate)
-    return TickInput(stamp_ns, points, ego, objects, route=route, seed=seed)
+    return TickInput(stamp_ns, points, ego, objects, route=route)
 
 
 def lead_vehicle_braking() -> TickInput:
@@ -197,4 +197,4 @@ def random_tick(
     )
     clutter = clutter_points(np.random.default_rng(seed + 11), n_clutter).astype(np.float32)
     points = np.concatenate([tick.points, clutter], axis=0)
-    return TickInput(tick.stamp_ns, points, tick.ego, tick.objects, seed=seed)
+    return TickInput(tick.stamp_ns, points, tick.ego, tick.objects)

@@ -40,12 +40,15 @@ from importance_node.core.config import EstimatorConfig
 from importance_node.core.geometry import ego_to_world, heading_path, rotate_to_ego, route_path
 from importance_node.core.history import ObjectHistories
 from importance_node.core.types import (
+    XY,
+    BoxIndex,
     Cause,
     Explanation,
     FloatArray,
     ImportanceResult,
     ObjectClass,
     ObjectScore,
+    PoseIndex,
     TickInput,
 )
 from importance_node.core.validation import CleanTick, clean_tick
@@ -130,13 +133,13 @@ class ImportanceEstimator:
         if last is not None and tick.stamp_ns <= last:
             clean.diagnostics.append("stamp not after the previous tick: histories reset")
             self.histories.reset()
-        self.histories.update(tick.stamp_ns, ids, ego_to_world(clean.boxes[valid, :2], pose))
+        self.histories.update(tick.stamp_ns, ids, ego_to_world(clean.boxes[valid, XY], pose))
         vel = clean.velocities[valid].copy()
         for j, oid in enumerate(ids):
             if np.isnan(vel[j]).any():
                 world = self.histories.velocity(oid)
                 if world is not None:
-                    vel[j] = rotate_to_ego(world[None], float(pose[2]))[0]
+                    vel[j] = rotate_to_ego(world[None], float(pose[PoseIndex.YAW]))[0]
         known: BoolArray = np.asarray(~np.isnan(vel).any(axis=1), dtype=bool)
         if (~known).any():
             clean.diagnostics.append(
@@ -149,7 +152,7 @@ class ImportanceEstimator:
         vel, known = self._velocities(tick, clean, valid)
         boxes = clean.boxes[valid]
         speed = np.hypot(vel[:, 0], vel[:, 1])
-        yaw = np.stack([np.cos(boxes[:, 6]), np.sin(boxes[:, 6])], axis=1)
+        yaw = np.stack([np.cos(boxes[:, BoxIndex.YAW]), np.sin(boxes[:, BoxIndex.YAW])], axis=1)
         moving = speed > self.config.perturbation.min_heading_speed
         headings = np.where(moving[:, None], vel / np.maximum(speed, 1e-9)[:, None], yaw)
         ego_speed = max(float(tick.ego.speed), 0.0)
@@ -174,7 +177,7 @@ class ImportanceEstimator:
     ) -> ImportanceResult:
         cfg = self.config
         boxes = clean.boxes[valid]
-        distance = np.hypot(boxes[:, 0], boxes[:, 1])
+        distance = np.hypot(boxes[:, BoxIndex.X], boxes[:, BoxIndex.Y])
         ped_classes = {CLASS_BY_NAME[n] for n in cfg.pedestrian.classes}
         is_ped = np.array([clean.classes[i] in ped_classes for i in valid], dtype=bool)
         comb = combine(raw, distance, is_ped, cfg)
@@ -237,7 +240,8 @@ def _explanation(raw: RawScores, j: int) -> Explanation:
 
 def _skipped_score(oid: str, clean: CleanTick, i: int) -> ObjectScore:
     box = clean.boxes[i]
-    dist = float(np.hypot(box[0], box[1])) if np.all(np.isfinite(box[:2])) else float("nan")
+    x, y = box[BoxIndex.X], box[BoxIndex.Y]
+    dist = float(np.hypot(x, y)) if np.isfinite(x) and np.isfinite(y) else float("nan")
     return ObjectScore(
         id=str(oid),
         object_class=clean.classes[i],

@@ -62,7 +62,6 @@ NODE_PARAMETERS: dict[str, Spec] = {
     "require_objects": Spec(True, "skip a sweep that has no objects message in tolerance"),
     "publish_markers": Spec(True, "publish ~/markers"),
     "diagnostics_period": Spec(1.0, "[s] period of /diagnostics"),
-    "seed": Spec(0, "seed of every tick"),
 }
 POSITIVE = ("sync.tolerance", "sync.max_wait", "sync.time_jump_reset", "stale_timeout",
             "diagnostics_period")  # fmt: skip
@@ -121,7 +120,6 @@ def node_settings(values: Mapping[str, Any]) -> NodeSettings:
         lidar_mount=mount,
         ego_frame=values["ego_frame"],
         intensity=bool(values["lidar.use_intensity"]),
-        seed=int(values["seed"]),
     )
     return NodeSettings(
         lidar_topic=values["lidar_topic"],

@@ -35,7 +35,6 @@ class TickConfig:
     :param ego_frame: name of the ego frame; ``""`` = the odometry's ``child_frame_id``.
     :param ego_frame_aliases: other names accepted for the ego frame.
     :param intensity: pass the LiDAR intensity column on when the cloud has one.
-    :param seed: seed of every tick.
     """
 
     detections_type: str = "derived_object_msgs"
@@ -44,7 +43,6 @@ class TickConfig:
     ego_frame: str = ""
     ego_frame_aliases: tuple[str, ...] = ()
     intensity: bool = True
-    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -129,13 +127,5 @@ def prepare_tick(
         ego=ego_state_from_odometry(odom),
         objects=objects,
         route=None if route is None else _route(route, graph, notes),
-        seed=config.seed,
     )
     return PreparedTick(tick=tick, ego_frame=graph.ego_frame, notes=tuple(notes))
-
-
-def tick_input_from_messages(
-    cloud: Any, objects_msg: Any | None, odom: Any, route: Any | None, config: TickConfig
-) -> TickInput:
-    """:func:`prepare_tick` without the notes."""
-    return prepare_tick(cloud, objects_msg, odom, route, config).tick

@@ -67,6 +67,10 @@ class BoxIndex(IntEnum):
     YAW = 6
 
 
+# The planar position columns of a box or a pose: ``array[..., XY]`` is ``[x, y]``.
+XY = slice(BoxIndex.X, BoxIndex.Y + 1)
+
+
 class PoseIndex(IntEnum):
     """Columns of a planar pose ``[x, y, yaw]``."""
 
@@ -130,7 +134,6 @@ class TickInput:
     :param ego: ego state at ``stamp_ns``.
     :param objects: objects at ``stamp_ns``.
     :param route: optional (R, 2) float64 polyline of the ego's route in the world frame [m].
-    :param seed: seed for any sampled step (e.g. LiDAR subsampling); same seed, same result.
     """
 
     stamp_ns: int
@@ -138,7 +141,6 @@ class TickInput:
     ego: EgoState
     objects: Objects
     route: FloatArray | None = None
-    seed: int = 0
 
 
 @dataclass(frozen=True)
