@@ -1,4 +1,4 @@
-"""``nav_msgs/Odometry`` <-> :class:`EgoState` and the world-to-ego transform.
+"""``nav_msgs/Odometry`` <-> :class:`EgoState` and the ego frame as a rigid transform.
 
 REP 105 / CARLA: ``pose`` is the ego pose in ``header.frame_id`` (the world frame),
 ``twist`` is in ``child_frame_id`` (the vehicle frame), so ``twist.linear.x`` is the signed
@@ -42,8 +42,13 @@ def ego_state_from_odometry(msg: Any) -> EgoState:
     )
 
 
-def world_to_ego(ego: EgoState) -> RigidTransform:
-    """Transform from world coordinates into the (yaw-only) ego frame of ``ego``."""
+def ego_frame_transform(ego: EgoState) -> RigidTransform:
+    """The 3D transform from world coordinates into the (yaw-only) ego frame of ``ego``.
+
+    The same frame as :func:`importance_node.core.geometry.world_to_ego` (which maps
+    planar points for the core), with the height ``ego.z`` and as a transform that
+    composes with sensor mounts and message frames.
+    """
     x, y, yaw = (float(c) for c in ego.pose)
     return RigidTransform.planar(x, y, ego.z, yaw).inverse()
 

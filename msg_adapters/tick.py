@@ -15,7 +15,7 @@ import numpy as np
 from importance_node.core.types import InvalidInputError, Objects, TickInput
 from msg_adapters.detections import get_adapter
 from msg_adapters.frames import FrameGraph, RigidTransform, UnknownFrameError
-from msg_adapters.odometry import ego_state_from_odometry, world_to_ego
+from msg_adapters.odometry import ego_frame_transform, ego_state_from_odometry
 from msg_adapters.path import polyline_from_path
 from msg_adapters.pointcloud import points_from_pointcloud2
 from msg_adapters.time import header_ns
@@ -69,7 +69,7 @@ def frame_graph(odom: Any, config: TickConfig) -> FrameGraph:
     return FrameGraph(
         ego_frame=ego_frame,
         world_frame=odom.header.frame_id,
-        world_to_ego=world_to_ego(ego_state_from_odometry(odom)),
+        world_to_ego=ego_frame_transform(ego_state_from_odometry(odom)),
         sensors={config.lidar_frame: config.lidar_mount},
         aliases=tuple(a for a in aliases if a),
     )

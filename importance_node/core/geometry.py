@@ -20,10 +20,11 @@ MAX_CURVATURE = 0.2
 
 
 def world_to_ego(xy: FloatArray, pose: FloatArray) -> FloatArray:
-    """Map (N, 2) world points into the ego frame given the ego ``[x, y, yaw]``."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    d = xy - pose[:2]
-    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+    """Map (N, 2) world points into the ego frame given the ego ``[x, y, yaw]``.
+
+    The ego frame: origin at the pose, axes turned by its yaw only (x forward, y left).
+    """
+    return rotate_to_ego(xy - pose[:2], float(pose[2]))
 
 
 def ego_to_world(xy: FloatArray, pose: FloatArray) -> FloatArray:

@@ -9,9 +9,14 @@ import pytest
 from rclpy.serialization import serialize_message
 
 from importance_lab.bag.typestore import typestore
+from importance_node.core import geometry
 from importance_node.core.types import EgoState, InvalidInputError
 from msg_adapters.frames import FrameGraph, RigidTransform, UnknownFrameError
-from msg_adapters.odometry import ego_state_from_odometry, odometry_from_ego_state, world_to_ego
+from msg_adapters.odometry import (
+    ego_frame_transform,
+    ego_state_from_odometry,
+    odometry_from_ego_state,
+)
 from msg_adapters.path import path_from_polyline, polyline_from_path
 from msg_adapters.time import ns_from_stamp, stamp_from_ns
 
@@ -44,16 +49,27 @@ def test_odometry_nan_and_zero_quaternion_rejected() -> None:
         ego_state_from_odometry(msg)
 
 
-def test_world_to_ego_puts_ego_at_origin_facing_x() -> None:
-    t = world_to_ego(EGO)
+def test_ego_frame_transform_puts_ego_at_origin_facing_x() -> None:
+    t = ego_frame_transform(EGO)
     ahead = [100.0 + math.cos(2.5), -20.0 + math.sin(2.5), 0.3]
     np.testing.assert_allclose(t.apply([[100.0, -20.0, 0.3], ahead]), [[0, 0, 0], [1, 0, 0]],
                                atol=1e-12)  # fmt: skip
 
 
+def test_ego_frame_transform_is_the_core_ego_frame() -> None:
+    """The adapters' 3D transform and the core's planar one are the same frame."""
+    xy = np.random.default_rng(0).uniform(-80.0, 80.0, (50, 2))
+    planar = geometry.world_to_ego(xy, EGO.pose)
+    lifted = ego_frame_transform(EGO).apply(np.column_stack([xy, np.full(len(xy), EGO.z)]))
+    np.testing.assert_allclose(lifted[:, :2], planar, atol=1e-9)
+    np.testing.assert_allclose(lifted[:, 2], 0.0, atol=1e-12)
+
+
 def test_frame_graph_resolves_known_frames_and_reports_unknown() -> None:
     mount = RigidTransform.from_xyz_rpy([1.0, 0.0, 2.4], [0.0, 0.0, 0.0])
-    graph = FrameGraph("ego_vehicle", "map", world_to_ego(EGO), {"ego_vehicle/lidar": mount})
+    graph = FrameGraph(
+        "ego_vehicle", "map", ego_frame_transform(EGO), {"ego_vehicle/lidar": mount}
+    )
     np.testing.assert_allclose(graph.to_ego("ego_vehicle/lidar").apply([[0, 0, 0]]),
                                [[1.0, 0.0, 2.4]])  # fmt: skip
     assert graph.to_ego("ego_vehicle").is_identity()

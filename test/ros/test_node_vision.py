@@ -12,7 +12,7 @@ from vision_msgs.msg import Detection3DArray
 
 from msg_adapters.detections import FramedObjects
 from msg_adapters.detections.vision import detection3d_array_from_framed_objects
-from msg_adapters.odometry import world_to_ego
+from msg_adapters.odometry import ego_frame_transform
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
 MOUNT_Z = 2.4
@@ -20,7 +20,7 @@ MOUNT_Z = 2.4
 
 def _in_lidar_frame(stamp: int) -> FramedObjects:
     world = objects_at(stamp)
-    ego = world.to_ego(world_to_ego(ego_at(stamp)))
+    ego = world.to_ego(ego_frame_transform(ego_at(stamp)))
     boxes = ego.boxes.copy()
     boxes[:, 2] -= MOUNT_Z
     return FramedObjects("ego_vehicle/lidar", stamp, world.ids, world.classes, boxes,
