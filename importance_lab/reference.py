@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from importance_node.core.batch import RawScores, Scene
+from importance_node.core.batch import RawScores, ScoringInput
 from importance_node.core.config import EstimatorConfig, PerturbationConfig, PlannerConfig
 from importance_node.core.geometry import in_box
 from importance_node.core.types import FloatArray
@@ -25,7 +25,7 @@ VARIANTS = ("forecast", "hard_stop", "speed_up", "left", "right")
 
 
 def _leader(
-    points: FloatArray, scene: Scene, cfg: PlannerConfig, margin: float
+    points: FloatArray, scene: ScoringInput, cfg: PlannerConfig, margin: float
 ) -> tuple[float, float]:
     """Gap [m] to the nearest corridor point (inf if none) and its owner's speed."""
     front, half = 0.5 * cfg.ego_length, 0.5 * cfg.ego_width + cfg.corridor_margin
@@ -63,7 +63,7 @@ def _leader(
     return best_s - front, 0.0
 
 
-def reference_plan(points: FloatArray, scene: Scene, config: EstimatorConfig) -> FloatArray:
+def reference_plan(points: FloatArray, scene: ScoringInput, config: EstimatorConfig) -> FloatArray:
     """(K, 2) plan of one observation (the given points)."""
     gap, v_lead = _leader(points, scene, config.planner, config.removal.margin)
     cfg = config.planner
@@ -80,7 +80,7 @@ def _lane_offset(s: float, s0: float, cfg: PerturbationConfig) -> tuple[float, f
 
 
 def object_trajectory(
-    scene: Scene, j: int, variant: str, cfg: PerturbationConfig, times: FloatArray
+    scene: ScoringInput, j: int, variant: str, cfg: PerturbationConfig, times: FloatArray
 ) -> tuple[FloatArray, bool]:
     """One object variant on the plan's time base and whether it counts as static."""
     p, v, h = scene.boxes[j, :2], scene.velocities[j], scene.headings[j]
@@ -140,7 +140,7 @@ def _codes(cfg: PerturbationConfig, perturbed: bool) -> list[int]:
 
 
 def _pair_indices(
-    scene: Scene, j: int, plan: FloatArray, config: EstimatorConfig
+    scene: ScoringInput, j: int, plan: FloatArray, config: EstimatorConfig
 ) -> dict[tuple[int, int], tuple[int, FloatArray, FloatArray]]:
     """(ego code, object code) -> (conflict index or K, object and ego trajectories)."""
     pc, n_k = config.perturbation, len(plan)
@@ -158,7 +158,7 @@ def _pair_indices(
 
 
 def _conflict(
-    scene: Scene, j: int, plan: FloatArray, config: EstimatorConfig
+    scene: ScoringInput, j: int, plan: FloatArray, config: EstimatorConfig
 ) -> tuple[int, int, int, int, int, FloatArray, FloatArray]:
     """Earliest conflict of object j: index (K if none), best pair codes (object, ego),
     the codes of the pair the cause is named after, and the best pair's trajectories."""
@@ -179,7 +179,7 @@ def _conflict(
 class ReferenceEstimator(ImportanceEstimator):
     """The estimator with a per-object, loop-based scoring stage."""
 
-    def score(self, scene: Scene) -> RawScores:
+    def score(self, scene: ScoringInput) -> RawScores:
         cfg = self.config
         plan = reference_plan(scene.points, scene, cfg)
         n_obj, n_k = len(scene.boxes), len(plan)

@@ -35,7 +35,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from importance_node.core.batch import BoolArray, RawScores, Scene
+from importance_node.core.batch import BoolArray, RawScores, ScoringInput
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.geometry import ego_to_world, heading_path, rotate_to_ego, route_path
 from importance_node.core.history import ObjectHistories
@@ -110,18 +110,18 @@ class ImportanceEstimator:
         clean = clean_tick(tick, self.config.input)  # 1. validate
         watch.lap("validate")
         valid = [i for i, r in enumerate(clean.skipped) if r is None]
-        scene = self._scene(tick, clean, valid)  # 2. history, 3. path
+        inputs = self._scoring_input(tick, clean, valid)  # 2. history, 3. path
         watch.lap("history_path")
-        raw = self.score(scene)  # 4. score
+        raw = self.score(inputs)  # 4. score
         watch.lap("score")
         result = self._result(tick, clean, valid, raw)  # 5. combine
         watch.lap("combine")
         return ImportanceResult(**{**result.__dict__, "timings_ms": watch.timings})
 
-    def score(self, scene: Scene) -> RawScores:
+    def score(self, inputs: ScoringInput) -> RawScores:
         """Stage 4, batched; :class:`importance_lab.reference.ReferenceEstimator` loops."""
         with torch.no_grad():
-            return score_batched(scene, self.config, self.planner, self.device)
+            return score_batched(inputs, self.config, self.planner, self.device)
 
     def _velocities(
         self, tick: TickInput, clean: CleanTick, valid: list[int]
@@ -147,7 +147,7 @@ class ImportanceEstimator:
             )
         return np.where(known[:, None], vel, 0.0), known
 
-    def _scene(self, tick: TickInput, clean: CleanTick, valid: list[int]) -> Scene:
+    def _scoring_input(self, tick: TickInput, clean: CleanTick, valid: list[int]) -> ScoringInput:
         cfg = self.config.planner
         vel, known = self._velocities(tick, clean, valid)
         boxes = clean.boxes[valid]
@@ -170,7 +170,9 @@ class ImportanceEstimator:
                 clean.diagnostics.append("route too far from the ego: following the heading")
         if path is None:
             path = heading_path(ego_speed, float(tick.ego.yaw_rate), length, cfg.path_step)
-        return Scene(clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings)
+        return ScoringInput(
+            clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings
+        )
 
     def _result(
         self, tick: TickInput, clean: CleanTick, valid: list[int], raw: RawScores

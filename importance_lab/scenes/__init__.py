@@ -1,1 +1,2 @@
-"""HOIST-like driving scenes from SUMO: simulated LiDAR, bags and counterfactual labels."""
+"""HOIST-like driving scenes from SUMO: simulated LiDAR, bags, and labels from simulated
+counterfactual futures (:mod:`.ground_truth`)."""

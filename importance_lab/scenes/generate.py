@@ -4,8 +4,10 @@ For each episode (own demand seed): warm the traffic up, insert the ego on a lon
 route, log its drive (pass 1) and pick annotation frames the HOIST way
 (:mod:`importance_lab.scenes.ego`). Each clip is then re-simulated from a checkpoint of
 pass 1 (:mod:`importance_lab.scenes.episode`) up to its annotation frame while recording
-the sensor window; there the state is saved and labelled (:mod:`labels`,
-:mod:`annotators`), and the bag and labels file are written atomically.
+the sensor window; there the state is saved and labelled from simulated futures
+(:mod:`importance_lab.scenes.ground_truth.rollouts`, marked by
+:mod:`importance_lab.scenes.ground_truth.annotators`), and the bag and labels file are
+written atomically.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ IntArray = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True)
-class Scene:
+class ScoringInput:
     """What the counterfactual scoring needs, for the M objects that were not skipped.
 
     :param points: (N, 3) float64 finite ego-frame LiDAR points [m].
@@ -38,7 +38,7 @@ class Scene:
 
 @dataclass(frozen=True)
 class RawScores:
-    """Per-object raw counterfactual results, aligned with :class:`Scene` objects.
+    """Per-object raw counterfactual results, aligned with :class:`ScoringInput` objects.
 
     :param plan: (K, 2) factual ego plan.
     :param removal_raw: (M,) plan deviation [m]; NaN without a removal counterfactual.

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from importance_node.core import geometry
-from importance_node.core.batch import IntArray, RawScores, Scene
+from importance_node.core.batch import IntArray, RawScores, ScoringInput
 from importance_node.core.config import EstimatorConfig
 from importance_node.planner.base import ObservationBatch, Planner
 from importance_node.scoring.perturbation import (
@@ -91,7 +91,7 @@ def unpack_arrays(buffer: np.ndarray, like: dict[str, torch.Tensor]) -> dict[str
     return out
 
 
-def removal_members(scene: Scene, config: EstimatorConfig) -> tuple[IntArray, IntArray]:
+def removal_members(inputs: ScoringInput, config: EstimatorConfig) -> tuple[IntArray, IntArray]:
     """``(obj, pt)`` pairs of every point in an object's grown box (ground kept or not).
 
     Index bookkeeping on the host (:func:`importance_node.core.geometry.box_membership`);
@@ -99,14 +99,14 @@ def removal_members(scene: Scene, config: EstimatorConfig) -> tuple[IntArray, In
     """
     rc = config.removal
     if rc.ground_points:
-        return geometry.box_membership(scene.points, scene.boxes, rc.margin, rc.grid_cell)
-    above = np.flatnonzero(scene.points[:, 2] > config.planner.ground_clearance)
-    obj, pt = geometry.box_membership(scene.points[above], scene.boxes, rc.margin, rc.grid_cell)
+        return geometry.box_membership(inputs.points, inputs.boxes, rc.margin, rc.grid_cell)
+    above = np.flatnonzero(inputs.points[:, 2] > config.planner.ground_clearance)
+    obj, pt = geometry.box_membership(inputs.points[above], inputs.boxes, rc.margin, rc.grid_cell)
     return obj, above[pt]
 
 
 def removal_batch(
-    scene: Scene, t: dict[str, torch.Tensor], config: EstimatorConfig
+    inputs: ScoringInput, t: dict[str, torch.Tensor], config: EstimatorConfig
 ) -> tuple[ObservationBatch, torch.Tensor]:
     """The factual observation plus one without each visible object's points.
 
@@ -124,8 +124,8 @@ def removal_batch(
         member_point=t["member_point"],
         cf_object=torch.cat([factual, torch.nonzero(visible).flatten()]),
         path=t["path"],
-        path_step=scene.path_step,
-        ego_speed=scene.speed,
+        path_step=inputs.path_step,
+        ego_speed=inputs.speed,
         boxes=boxes,
         velocities=t["velocities"],
     )
@@ -151,20 +151,20 @@ def removal_scores(
 
 
 def score_batched(
-    scene: Scene, config: EstimatorConfig, planner: Planner, device: torch.device
+    inputs: ScoringInput, config: EstimatorConfig, planner: Planner, device: torch.device
 ) -> RawScores:
-    """Raw removal and perturbation results for every object of ``scene``."""
+    """Raw removal and perturbation results for every object of ``inputs``."""
     pc = config.perturbation
     o_codes, e_codes = variant_codes(pc, pc.perturb_objects), variant_codes(pc, pc.perturb_ego)
-    obj, pt = removal_members(scene, config)
+    obj, pt = removal_members(inputs, config)
     t = to_device(
         {
-            "points": scene.points.astype(np.float64, copy=False),
-            "boxes": scene.boxes.astype(np.float64, copy=False),
-            "path": scene.path.astype(np.float64, copy=False),
-            "velocities": scene.velocities.astype(np.float64, copy=False),
-            "headings": scene.headings.astype(np.float64, copy=False),
-            "has_velocity": scene.has_velocity.astype(np.bool_, copy=False),
+            "points": inputs.points.astype(np.float64, copy=False),
+            "boxes": inputs.boxes.astype(np.float64, copy=False),
+            "path": inputs.path.astype(np.float64, copy=False),
+            "velocities": inputs.velocities.astype(np.float64, copy=False),
+            "headings": inputs.headings.astype(np.float64, copy=False),
+            "has_velocity": inputs.has_velocity.astype(np.bool_, copy=False),
             "member_object": obj,
             "member_point": pt,
             "object_codes": np.asarray(o_codes, dtype=np.int64),
@@ -172,11 +172,11 @@ def score_batched(
         },
         device,
     )
-    batch, visible = removal_batch(scene, t, config)
+    batch, visible = removal_batch(inputs, t, config)
     plans = planner.plan(batch)
     raw, cf_plans = removal_scores(plans, batch, visible, config.removal.norm == "squared")
     plan = plans[0]
-    n_obj, n_k = scene.boxes.shape[0], plan.shape[0]
+    n_obj, n_k = inputs.boxes.shape[0], plan.shape[0]
     nan_traj = torch.full((n_obj, n_k, 2), float("nan"), dtype=torch.float64, device=device)
     index = torch.full((n_obj,), -1, dtype=torch.int64, device=device)
     o_code = e_code = c_o = c_e = torch.zeros(n_obj, dtype=torch.int64, device=device)
@@ -186,7 +186,7 @@ def score_batched(
         objs, static = object_variants(
             batch.boxes[:, :2], batch.velocities, t["headings"], times, o_codes, pc
         )
-        egos = ego_variants(plan, scene.speed, e_codes, pc)
+        egos = ego_variants(plan, inputs.speed, e_codes, pc)
         usable = t["has_velocity"]
         idx, ov, ev, name_o, name_e = earliest_conflicts(objs, static, usable, egos, pc)
         index = torch.where(usable, idx, -1)

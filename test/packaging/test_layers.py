@@ -6,7 +6,9 @@ Static rules, over every ``import`` statement (lazy ones inside functions includ
 * nothing in ``importance_node/`` imports ``importance_lab``;
 * nothing outside ``importance_node/ros/`` imports ``importance_node.ros`` (tests excluded);
 * ``msg_adapters/`` imports only ``importance_node.core``, itself, ROS message packages
-  (``<pkg>.msg``), numpy and the standard library.
+  (``<pkg>.msg``), numpy and the standard library;
+* the scenes' ground truth (``importance_lab/scenes/ground_truth/``) never imports the
+  estimator, planner or scoring code it is meant to judge.
 
 Dynamic rule: a started ``estimator`` (``importance_node.ros.main``) has none of SUMO,
 scikit-learn, matplotlib or the lab (HOIST included) in ``sys.modules``.
@@ -28,6 +30,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("importance_node", "importance_lab", "msg_adapters")
 # Modules a running node must not load: the offline side and its heavy dependencies.
+GROUND_TRUTH = "importance_lab/scenes/ground_truth/"
+JUDGED = ("importance_node.estimator", "importance_node.planner", "importance_node.scoring")
 FORBIDDEN_AT_RUNTIME = ("sumolib", "traci", "libsumo", "sklearn", "matplotlib", "importance_lab")
 
 
@@ -91,6 +95,8 @@ def violations(graph: dict[str, set[str]]) -> list[str]:
                 found.append(f"{file}: {name} (only importance_node/ros/ uses the node wiring)")
             if file.startswith("msg_adapters/") and not _adapter_may_import(name):
                 found.append(f"{file}: {name} (adapters use only core types and messages)")
+            if file.startswith(GROUND_TRUTH) and any(_under(name, j) for j in JUDGED):
+                found.append(f"{file}: {name} (ground truth is independent of the estimator)")
     return found
 
 
@@ -118,12 +124,22 @@ def test_the_checker_sees_each_kind_of_violation(tmp_path: Path) -> None:
     _write(tmp_path, "msg_adapters/ok.py", "import math\nfrom nav_msgs.msg import Path\n")
     _write(tmp_path, "msg_adapters/bad.py", "from importance_node.planner import idm\n")
     _write(tmp_path, "msg_adapters/worse.py", "import torch\n")
+    _write(tmp_path, "importance_lab/scenes/ground_truth/marks.py", "import numpy\n")
+    _write(
+        tmp_path,
+        "importance_lab/scenes/ground_truth/peek.py",
+        "from importance_node.scoring.combine import combine\n",
+    )
     found = violations(import_graph(tmp_path))
     assert found == [
         "importance_lab/__init__.py: importance_node.ros (only importance_node/ros/ uses the "
         "node wiring)",
         "importance_lab/__init__.py: importance_node.ros.qos (only importance_node/ros/ uses "
         "the node wiring)",
+        "importance_lab/scenes/ground_truth/peek.py: importance_node.scoring.combine (ground "
+        "truth is independent of the estimator)",
+        "importance_lab/scenes/ground_truth/peek.py: importance_node.scoring.combine.combine "
+        "(ground truth is independent of the estimator)",
         "importance_node/core/types.py: importance_node.ros (only importance_node/ros/ uses "
         "the node wiring)",
         "importance_node/core/types.py: importance_node.ros.qos (only importance_node/ros/ "
