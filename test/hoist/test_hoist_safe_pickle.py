@@ -148,3 +148,34 @@ def test_codecs_encode_only_latin1() -> None:
     bad = b"c_codecs\nencode\n(X\x02\x00\x00\x00abX\x04\x00\x00\x00zlibtR."
     with pytest.raises(UnsafePickleError, match="codec 'zlib'"):
         loads_restricted(bad)
+
+
+def test_plain_dtypes_and_orders_round_trip(tmp_path: Path) -> None:
+    arr = np.empty(7, dtype=object)
+    arr[0] = np.asfortranarray(np.arange(6.0).reshape(2, 3))
+    arr[1] = np.array([1, 2], dtype=">i4")
+    arr[2] = np.array([True, False])
+    arr[3] = np.array([1 + 2j], dtype=np.complex64)
+    arr[4] = np.array([b"ab", b"c"])
+    arr[5] = np.array([["x", "yz"]])
+    arr[6] = np.empty((0, 3))
+    path = tmp_path / "dtypes.npy"
+    np.save(path, arr, allow_pickle=True)
+    out = load_npy(path)
+    for got, want in zip(out, arr, strict=True):
+        assert got.dtype == want.dtype and got.shape == want.shape
+        np.testing.assert_array_equal(got, want)
+    assert out[0].flags.f_contiguous
+
+
+def test_structured_dtypes_are_refused(tmp_path: Path) -> None:
+    arr = np.empty(1, dtype=object)
+    arr[0] = np.zeros(2, dtype=[("a", "f8"), ("b", "i4")])
+    path = tmp_path / "structured.npy"
+    np.save(path, arr, allow_pickle=True)
+    with pytest.raises(UnsafePickleError, match="only plain dtypes"):
+        load_npy(path)
+    plain = tmp_path / "structured_plain.npy"
+    np.save(plain, np.zeros(2, dtype=[("a", "f8")]))
+    with pytest.raises(UnsafePickleError, match="structured"):
+        load_npy(plain)
