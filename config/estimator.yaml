@@ -33,7 +33,8 @@
       threshold: 0.5  # [0..1] importance at or above which an object is important
       planner:
         kind: "idm"  # idm | torchscript
-        model_path: ""  # TorchScript planner file (kind torchscript)
+        model_path: ""  # TorchScript planner file (kind torchscript); fixed at start; a model is code
+        model_sha256: ""  # SHA-256 the model file must have, checked before loading; '' = no pin
         steps: 20  # [waypoints] plan length
         dt: 0.25  # [s] waypoint spacing
         target_speed: 8.0  # [m/s]

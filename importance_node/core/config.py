@@ -20,13 +20,16 @@ Paper ablations as configurations (all other keys at their defaults):
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from importance_node.core.config_meta import check_ranges, param
 from importance_node.core.flat import FlatValue, build, coerce, flatten
 
 PLANNER_KINDS = ("idm", "torchscript")
+_SHA256 = re.compile(r"[0-9a-fA-F]{64}")
 REMOVAL_NORMS = ("frobenius", "squared")
 PEDESTRIAN_METHODS = ("proximity", "counterfactual", "max")
 CLASS_NAMES = ("unknown", "vehicle", "pedestrian", "cyclist")
@@ -74,29 +77,51 @@ class PlannerConfig:
     at about 8 m/s^2) so a sudden obstacle still stops the plan.
     """
 
-    kind: str = "idm"
-    model_path: str = ""
-    steps: int = 20
-    dt: float = 0.25
-    target_speed: float = 8.0
-    keep_current_speed: bool = True
-    max_speed: float = 30.0
-    max_accel: float = 1.5
-    comfort_decel: float = 3.0
-    max_decel: float = 8.0
-    min_gap: float = 1.0
-    headway: float = 1.5
-    exponent: float = 4.0
-    substeps: int = 5
-    ego_length: float = 4.9
-    ego_width: float = 2.1
-    corridor_margin: float = 0.3
-    range: float = 60.0
-    ground_clearance: float = 0.3
-    max_obstacle_height: float = 2.5
-    path_step: float = 1.0
-    route_max_offset: float = 10.0
-    route_join_distance: float = 3.0
+    kind: str = param("idm", "ego planner: idm (rule-based) or torchscript (a model file)")
+    model_path: str = param(
+        "",
+        "TorchScript planner file for kind torchscript; a model file is code, load only "
+        "trusted files",
+        read_only=True,
+    )
+    model_sha256: str = param(
+        "",
+        "SHA-256 (64 hex digits) the model file must have, checked before it is loaded; "
+        "'' = no pin",
+        read_only=True,
+    )
+    steps: int = param(20, "plan length", "waypoints", 1, 200)
+    dt: float = param(0.25, "waypoint spacing", "s", 0.0, 5.0, open_low=True)
+    target_speed: float = param(8.0, "cruise speed", "m/s", 0.0, 100.0, open_low=True)
+    keep_current_speed: bool = param(True, "start the plan from the ego's current speed")
+    max_speed: float = param(30.0, "speed cap of the plan", "m/s", 0.0, 100.0, open_low=True)
+    max_accel: float = param(1.5, "IDM maximum acceleration", "m/s^2", 0.0, 20.0, open_low=True)
+    comfort_decel: float = param(
+        3.0, "IDM comfortable deceleration", "m/s^2", 0.0, 20.0, open_low=True
+    )
+    max_decel: float = param(8.0, "braking cap", "m/s^2", 0.0, 50.0, open_low=True)
+    min_gap: float = param(1.0, "IDM standstill gap", "m", 0.0, 50.0)
+    headway: float = param(1.5, "IDM time headway", "s", 0.0, 10.0, open_low=True)
+    exponent: float = param(4.0, "IDM acceleration exponent", "", 0.0, 16.0, open_low=True)
+    substeps: int = param(5, "integration substeps per waypoint", "", 1, 100)
+    ego_length: float = param(4.9, "ego box length", "m", 0.0, 30.0, open_low=True)
+    ego_width: float = param(2.1, "ego box width", "m", 0.0, 10.0, open_low=True)
+    corridor_margin: float = param(
+        0.3, "lateral margin of the LiDAR corridor around the ego box", "m", 0.0, 10.0
+    )
+    range: float = param(60.0, "corridor length ahead", "m", 0.0, 500.0, open_low=True)
+    ground_clearance: float = param(0.3, "points at or below are ground", "m", 0.0, 5.0)
+    max_obstacle_height: float = param(
+        2.5, "points above are ignored (must exceed ground_clearance)", "m", 0.0, 20.0,
+        open_low=True,
+    )  # fmt: skip
+    path_step: float = param(1.0, "reference path resolution", "m", 0.0, 20.0, open_low=True)
+    route_max_offset: float = param(
+        10.0, "a route farther from the ego is ignored", "m", 0.0, 500.0, open_low=True
+    )
+    route_join_distance: float = param(
+        3.0, "distance over which the plan joins the route", "m", 0.0, 100.0
+    )
 
     def __post_init__(self) -> None:
         s = "planner"
@@ -104,6 +129,10 @@ class PlannerConfig:
         if self.kind == "torchscript" and not self.model_path:
             raise ValueError(
                 "planner.model_path must name a TorchScript file for kind=torchscript"
+            )
+        if self.model_sha256 and not _SHA256.fullmatch(self.model_sha256):
+            raise ValueError(
+                f"planner.model_sha256 must be 64 hex digits or '', got {self.model_sha256!r}"
             )
         for name in ("steps", "substeps"):
             if getattr(self, name) < 1:
@@ -114,6 +143,7 @@ class PlannerConfig:
             _non_negative(s, name, getattr(self, name))
         if self.max_obstacle_height <= self.ground_clearance:
             raise ValueError("planner.max_obstacle_height must exceed planner.ground_clearance")
+        check_ranges(self, "planner")
 
 
 @dataclass(frozen=True)
@@ -127,12 +157,12 @@ class RemovalConfig:
     would get a removal score) and the planner ignores ground returns anyway.
     """
 
-    enabled: bool = True
-    margin: float = 1.0
-    min_points: int = 1
-    ground_points: bool = False
-    norm: str = "frobenius"
-    grid_cell: float = 2.0
+    enabled: bool = param(True, "removal counterfactual on/off")
+    margin: float = param(1.0, "growth of each object's box for point removal", "m", 0.0, 10.0)
+    min_points: int = param(1, "points an object needs for a removal score", "points", 1, 10**6)
+    ground_points: bool = param(False, "count ground returns inside a grown box")
+    norm: str = param("frobenius", "plan-change norm: frobenius or squared")
+    grid_cell: float = param(2.0, "point grid cell size", "m", 0.0, 50.0, open_low=True)
 
     def __post_init__(self) -> None:
         _non_negative("removal", "margin", self.margin)
@@ -140,6 +170,7 @@ class RemovalConfig:
         _one_of("removal", "norm", self.norm, REMOVAL_NORMS)
         if self.min_points < 1:
             raise ValueError(f"removal.min_points must be >= 1, got {self.min_points}")
+        check_ranges(self, "removal")
 
 
 @dataclass(frozen=True)
@@ -152,22 +183,33 @@ class PerturbationConfig:
     the authors' 0.2 m per 0.25 s step. Distances are between centres, as in their code.
     """
 
-    enabled: bool = True
-    perturb_objects: bool = True
-    perturb_ego: bool = True
-    hard_stop: bool = True
-    speed_up: bool = True
-    lane_change: bool = True
-    index_weighting: bool = True
-    speed_up_factor: float = 1.25
-    hard_stop_index: int = 1
-    lane_width: float = 3.0
-    lane_change_angle_deg: float = 45.0
-    lane_change_delay: float = 0.2
-    static_distance: float = 1.0
-    moving_distance: float = 2.5
-    static_speed: float = 0.8
-    min_heading_speed: float = 0.5
+    enabled: bool = param(True, "perturbation counterfactuals on/off")
+    perturb_objects: bool = param(True, "perturb the objects' trajectories")
+    perturb_ego: bool = param(True, "perturb the ego's plan")
+    hard_stop: bool = param(True, "hard-stop perturbation")
+    speed_up: bool = param(True, "speed-up perturbation")
+    lane_change: bool = param(True, "lane-change perturbations")
+    index_weighting: bool = param(True, "weight conflicts by how early they happen")
+    speed_up_factor: float = param(
+        1.25, "speed factor of the speed-up perturbation", "", 0.0, 10.0, open_low=True
+    )
+    hard_stop_index: int = param(1, "waypoint a stopped agent is frozen at", "index", 0, 200)
+    lane_width: float = param(3.0, "lateral shift of a lane change", "m", 0.0, 10.0, open_low=True)
+    lane_change_angle_deg: float = param(
+        45.0, "heading change of a lane change", "deg", 0.0, 90.0, open_low=True, open_high=True
+    )
+    lane_change_delay: float = param(0.2, "delay before a lane change starts", "s", 0.0, 10.0)
+    static_distance: float = param(
+        1.0, "conflict distance to a static agent", "m", 0.0, 20.0, open_low=True
+    )
+    moving_distance: float = param(
+        2.5, "conflict distance to a moving agent", "m", 0.0, 20.0, open_low=True
+    )
+    static_speed: float = param(0.8, "agents slower than this are static", "m/s", 0.0, 20.0)
+    min_heading_speed: float = param(
+        0.5, "below this speed the heading comes from the box, not the velocity", "m/s",
+        0.0, 20.0,
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         s = "perturbation"
@@ -179,21 +221,27 @@ class PerturbationConfig:
             raise ValueError("perturbation.lane_change_angle_deg must be in (0, 90)")
         if self.hard_stop_index < 0:
             raise ValueError("perturbation.hard_stop_index must be >= 0")
+        check_ranges(self, "perturbation")
 
 
 @dataclass(frozen=True)
 class PedestrianConfig:
     """Pedestrians (and, as in the authors' code, cyclists) scored by proximity."""
 
-    method: str = "proximity"
-    classes: tuple[str, ...] = ("pedestrian", "cyclist")
-    proximity_range: float = 20.0
+    method: str = param("proximity", "pedestrian score: proximity, counterfactual or max")
+    classes: tuple[str, ...] = param(
+        ("pedestrian", "cyclist"), f"classes scored like pedestrians, of {CLASS_NAMES}"
+    )
+    proximity_range: float = param(
+        20.0, "distance at which the proximity score reaches 0", "m", 0.0, 500.0, open_low=True
+    )
 
     def __post_init__(self) -> None:
         _one_of("pedestrian", "method", self.method, PEDESTRIAN_METHODS)
         for name in self.classes:
             _one_of("pedestrian", "classes", name, CLASS_NAMES)
         _positive("pedestrian", "proximity_range", self.proximity_range)
+        check_ranges(self, "pedestrian")
 
 
 @dataclass(frozen=True)
@@ -204,9 +252,15 @@ class NormalizationConfig:
     ``clip((raw - perturbation_min) / (perturbation_max - perturbation_min), 0, 1)``.
     """
 
-    removal_max: float = 30.0
-    perturbation_min: float = -20.0
-    perturbation_max: float = 0.0
+    removal_max: float = param(
+        30.0, "raw removal score mapped to 1 (calibrated)", "", 0.0, 1e6, open_low=True
+    )
+    perturbation_min: float = param(
+        -20.0, "raw perturbation score mapped to 0 (calibrated)", "", -1e6, 1e6
+    )
+    perturbation_max: float = param(
+        0.0, "raw perturbation score mapped to 1 (> perturbation_min)", "", -1e6, 1e6
+    )
 
     def __post_init__(self) -> None:
         _positive("normalization", "removal_max", self.removal_max)
@@ -214,32 +268,37 @@ class NormalizationConfig:
             raise ValueError("normalization.perturbation_min/max must be finite")
         if self.perturbation_max <= self.perturbation_min:
             raise ValueError("normalization.perturbation_max must exceed perturbation_min")
+        check_ranges(self, "normalization")
 
 
 @dataclass(frozen=True)
 class HistoryConfig:
     """Object histories keyed by id for velocity when the source gives none."""
 
-    length: int = 5
-    max_age: float = 1.0
+    length: int = param(5, "entries kept per object id", "ticks", 2, 1000)
+    max_age: float = param(1.0, "older entries are dropped", "s", 0.0, 60.0, open_low=True)
 
     def __post_init__(self) -> None:
         if self.length < 2:
             raise ValueError(f"history.length must be >= 2, got {self.length}")
         _positive("history", "max_age", self.max_age)
+        check_ranges(self, "history")
 
 
 @dataclass(frozen=True)
 class InputConfig:
     """Input plausibility limits: objects beyond them are skipped with a reason."""
 
-    max_range: float = 150.0
-    max_box_size: float = 40.0
-    max_speed: float = 80.0
+    max_range: float = param(150.0, "objects farther are skipped", "m", 0.0, 1e4, open_low=True)
+    max_box_size: float = param(
+        40.0, "objects with a larger box side are skipped", "m", 0.0, 1000.0, open_low=True
+    )
+    max_speed: float = param(80.0, "objects faster are skipped", "m/s", 0.0, 1000.0, open_low=True)
 
     def __post_init__(self) -> None:
         for name in ("max_range", "max_box_size", "max_speed"):
             _positive("input", name, getattr(self, name))
+        check_ranges(self, "input")
 
 
 @dataclass(frozen=True)
@@ -251,9 +310,13 @@ class EstimatorConfig:
     threads only add synchronisation, badly so on a busy machine (``importance bench``).
     """
 
-    device: str = "cpu"
-    torch_threads: int = 1
-    threshold: float = 0.5
+    device: str = param("cpu", "torch device: cpu, cuda or cuda:N")
+    torch_threads: int = param(
+        1, "torch intra-op threads set by the estimator; 0 = leave torch's", "", 0, 256
+    )
+    threshold: float = param(
+        0.5, "importance at or above which an object is important (calibrated)", "", 0.0, 1.0
+    )
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     removal: RemovalConfig = field(default_factory=RemovalConfig)
     perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
@@ -271,6 +334,7 @@ class EstimatorConfig:
             )
         if not (math.isfinite(self.threshold) and 0.0 <= self.threshold <= 1.0):
             raise ValueError(f"threshold must be in [0, 1], got {self.threshold!r}")
+        check_ranges(self, "")
 
     def to_flat(self) -> dict[str, FlatValue]:
         """All leaves as ``{"section.name": value}`` (tuples become lists)."""

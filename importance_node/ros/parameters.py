@@ -4,9 +4,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+)
 
 from importance_node.core.config import EstimatorConfig
+from importance_node.core.config_meta import ParamInfo, parameter_info
 from importance_node.parameters import ESTIMATOR_PREFIX, NODE_PARAMETERS, all_defaults
 
 
@@ -26,16 +32,31 @@ def _descriptor(name: str, value: Any, description: str, read_only: bool) -> Any
     return ParameterDescriptor(name=name, type=kind, description=description, read_only=read_only)
 
 
+def estimator_descriptor(name: str, value: Any, info: ParamInfo) -> Any:
+    """The descriptor of an ``estimator.*`` parameter: its description, unit and range
+    (``ros2 param describe`` and rqt_reconfigure show them)."""
+    descriptor = _descriptor(name, value, info.text(), info.read_only)
+    if info.low is not None and info.high is not None:
+        if isinstance(value, float):
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(info.low), to_value=float(info.high))
+            ]
+        elif isinstance(value, int) and not isinstance(value, bool):
+            descriptor.integer_range = [
+                IntegerRange(from_value=int(info.low), to_value=int(info.high), step=1)
+            ]
+    return descriptor
+
+
 def declare_all(node: Any) -> dict[str, Any]:
     """Declare every parameter on ``node``; returns name -> current value."""
     for name, spec in NODE_PARAMETERS.items():
         node.declare_parameter(
             name, spec.default, _descriptor(name, spec.default, spec.description, spec.read_only)
         )
+    info = parameter_info(EstimatorConfig)
     for key, value in EstimatorConfig().to_flat().items():
         name = ESTIMATOR_PREFIX + key
         default = list(value) if isinstance(value, tuple) else value
-        node.declare_parameter(
-            name, default, _descriptor(name, default, "estimator: see core/config.py", False)
-        )
+        node.declare_parameter(name, default, estimator_descriptor(name, default, info[key]))
     return {name: node.get_parameter(name).value for name in all_defaults()}

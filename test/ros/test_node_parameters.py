@@ -102,3 +102,33 @@ def test_declared_parameters_have_types_and_descriptions() -> None:
         node.destroy_node()
     finally:
         try_shutdown()
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(30)
+def test_estimator_descriptors_carry_description_unit_and_range() -> None:
+    from rclpy.parameter import Parameter
+
+    from importance_node.core.config_meta import parameter_info
+
+    info = parameter_info(EstimatorConfig)
+    rclpy.init()
+    try:
+        node = rclpy.create_node("param_describe_probe")
+        declare_all(node)
+        for key, value in EstimatorConfig().to_flat().items():
+            d = node.describe_parameter(ESTIMATOR_PREFIX + key)
+            assert d.description == info[key].text() and "config.py" not in d.description
+            if type(value) is float:
+                (r,) = d.floating_point_range
+                assert (r.from_value, r.to_value) == (info[key].low, info[key].high), key
+            elif type(value) is int:
+                (r,) = d.integer_range
+                assert (r.from_value, r.to_value, r.step) == (info[key].low, info[key].high, 1)
+        dt = node.describe_parameter("estimator.planner.dt")
+        assert "[s]" in dt.description and "(0, 5]" in dt.description
+        (result,) = node.set_parameters([Parameter("estimator.planner.dt", value=9.0)])
+        assert not result.successful
+        node.destroy_node()
+    finally:
+        try_shutdown()
