@@ -194,7 +194,7 @@ def test_silent_inputs_are_reported_then_node_resumes(harness: Harness) -> None:
 def test_runtime_parameters_are_validated(harness: Harness) -> None:
     node = harness.node
     bad = node.set_parameters([Parameter("estimator.threshold", value=1.5)])[0]
-    assert not bad.successful and "threshold must be in [0, 1]" in bad.reason
+    assert not bad.successful and "estimator.threshold out of range" in bad.reason
     bad = node.set_parameters([Parameter("sync.tolerance", value=-1.0)])[0]
     assert not bad.successful and "sync.tolerance" in bad.reason
     assert not node.set_parameters([Parameter("lidar_topic", value="/x")])[0].successful
