@@ -3,7 +3,7 @@
 # removal_max = the 0.1 quantile of the positive removal scores.
 # Evaluate on other scenes: 'importance eval' warns about any scene listed here.
 # calibrated on scenes: scene_300_000 scene_300_001 scene_300_002 scene_300_003 scene_300_004 scene_300_005 scene_300_006 scene_300_007 scene_300_008 scene_300_009 scene_300_010 scene_300_011
-importance_estimator:
+/**:
   ros__parameters:
     estimator:
       normalization:

@@ -1,7 +1,10 @@
 # Parameters of the importance estimator node (ros2 run importance_node estimator).
 # Mirrors every declared parameter and its default (checked by a test).
 # Units in brackets; read-only parameters are fixed at start. The estimator.* keys are
-# EstimatorConfig's dotted keys (importance_node/core/config.py), changeable at run time.
+# EstimatorConfig's dotted keys (importance_node/core/config.py), changeable at run time;
+# `ros2 param describe` shows each one's description, unit and range.
+# The calibrated keys (threshold, normalization.*) are left to calibration_file and only
+# listed here as comments: uncomment one to override the calibration.
 /**:
   ros__parameters:
     lidar_topic: "/carla/ego_vehicle/lidar"  # sensor_msgs/PointCloud2 input (read-only)
@@ -27,10 +30,13 @@
     publish_markers: true  # publish ~/markers
     diagnostics_period: 1.0  # [s] period of /diagnostics
     seed: 0  # seed of every tick
+    # calibration whose estimator.* values are the defaults (read-only):
+    # '' = the installed config/calibration.yaml, 'none' = uncalibrated, or a path
+    calibration_file: ""
     estimator:
       device: "cpu"  # torch device (cpu, cuda, cuda:0)
       torch_threads: 1  # torch intra-op threads set by the estimator; 0 = leave torch's
-      threshold: 0.5  # [0..1] importance at or above which an object is important
+      # threshold: 0.5  # [0..1] importance at or above which an object is important (calibrated)
       planner:
         kind: "idm"  # idm | torchscript
         model_path: ""  # TorchScript planner file (kind torchscript); fixed at start; a model is code
@@ -84,10 +90,10 @@
         method: "proximity"  # proximity | counterfactual | max
         classes: ["pedestrian", "cyclist"]  # classes scored like pedestrians
         proximity_range: 20.0  # [m]
-      normalization:
-        removal_max: 30.0  # [m] raw removal score mapped to 1
-        perturbation_min: -20.0  # [-] raw perturbation score mapped to 0
-        perturbation_max: 0.0  # [-] raw perturbation score mapped to 1
+      # normalization:  (calibrated: left to calibration_file; defaults without one below)
+      #   removal_max: 30.0  # [-] raw removal score mapped to 1
+      #   perturbation_min: -20.0  # [-] raw perturbation score mapped to 0
+      #   perturbation_max: 0.0  # [-] raw perturbation score mapped to 1
       history:
         length: 5  # [ticks] kept per object id
         max_age: 1.0  # [s] older entries are dropped

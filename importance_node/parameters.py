@@ -9,20 +9,33 @@ Two groups:
   topics and ``detections_type`` are read-only (fixed at start), the rest can change at
   run time;
 * ``estimator.<key>`` for every key of ``EstimatorConfig().to_flat()``, changeable at run
-  time; a change builds a new :class:`EstimatorConfig` (its validation is the check) and a
-  new estimator (object histories restart).
+  time (except the model file, :class:`~importance_node.core.config_meta.ParamInfo`'s
+  ``read_only``); a change builds a new :class:`EstimatorConfig` (its validation is the
+  check) and a new estimator (object histories restart).
 
-``config/estimator.yaml`` mirrors these names and defaults one for one.
+Calibrated defaults: the ``estimator.*`` defaults are ``EstimatorConfig``'s, overlaid with
+the calibration file named by ``calibration_file`` (:func:`load_calibration`; by default
+the installed ``share/importance_node/config/calibration.yaml``, found with
+ament_index_python, else the source tree's). Values given explicitly (``--params-file``,
+``-p``) still win, as for any ROS default. So ``ros2 run importance_node estimator``
+without arguments runs calibrated, and ``importance eval`` / ``calibrate`` resolve the
+same way (:func:`resolved_values`).
+
+``config/estimator.yaml`` mirrors these names and defaults one for one, except the
+calibrated keys (:data:`CALIBRATED_KEYS`), which it lists as comments so that it never
+overrides the calibration.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from importance_node.core.config import EstimatorConfig
+from importance_node.params_file import read_params
 from msg_adapters.detections import adapter_names
 from msg_adapters.frames import RigidTransform
 from msg_adapters.tick import TickConfig
@@ -63,7 +76,24 @@ NODE_PARAMETERS: dict[str, Spec] = {
     "publish_markers": Spec(True, "publish ~/markers"),
     "diagnostics_period": Spec(1.0, "[s] period of /diagnostics"),
     "seed": Spec(0, "seed of every tick"),
+    "calibration_file": Spec(
+        "",
+        "parameter file whose estimator.* values become the defaults; '' = the installed "
+        "config/calibration.yaml, 'none' = no calibration",
+        True,
+    ),
 }
+CALIBRATION_PARAMETER = "calibration_file"
+#: The keys ``importance calibrate`` fits (config/estimator.yaml leaves them to it).
+CALIBRATED_KEYS = (
+    "estimator.threshold",
+    "estimator.normalization.removal_max",
+    "estimator.normalization.perturbation_min",
+    "estimator.normalization.perturbation_max",
+)
+PACKAGE = "importance_node"
+DEFAULT_NODE_NAME = "importance_estimator"
+_SOURCE_CALIBRATION = Path(__file__).resolve().parent.parent / "config" / "calibration.yaml"
 POSITIVE = ("sync.tolerance", "sync.max_wait", "sync.time_jump_reset", "stale_timeout",
             "diagnostics_period")  # fmt: skip
 
@@ -94,6 +124,88 @@ def all_defaults() -> dict[str, Any]:
     for key, value in EstimatorConfig().to_flat().items():
         values[ESTIMATOR_PREFIX + key] = list(value) if isinstance(value, tuple) else value
     return values
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The calibration the defaults come from.
+
+    :param path: the file, or ``None`` when uncalibrated.
+    :param values: its ``estimator.*`` values (typed and validated).
+    :param note: one line for the start log.
+    """
+
+    path: Path | None
+    values: dict[str, Any] = field(default_factory=dict)
+    note: str = ""
+
+
+def installed_calibration() -> Path | None:
+    """``share/importance_node/config/calibration.yaml`` of the ament index, else the
+    source tree's ``config/calibration.yaml``; ``None`` when neither exists."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        share = Path(get_package_share_directory(PACKAGE)) / "config" / "calibration.yaml"
+        if share.is_file():
+            return share
+    except (ImportError, LookupError, OSError, ValueError):
+        pass  # no ament index (plain venv): fall back to the source tree
+    return _SOURCE_CALIBRATION if _SOURCE_CALIBRATION.is_file() else None
+
+
+def load_calibration(setting: str, node: str = DEFAULT_NODE_NAME) -> Calibration:
+    """The calibration named by the ``calibration_file`` parameter.
+
+    :param setting: ``''`` (installed default), ``'none'``, or a path.
+    :param node: the node's name, for files keyed by name rather than ``/**``.
+    :raises ValueError: an explicit file that is missing, has no section for the node,
+        or holds anything but valid ``estimator.*`` values.
+    """
+    if setting.strip().lower() == "none":
+        return Calibration(None, {}, "calibration: none (calibration_file:=none), uncalibrated")
+    path = installed_calibration() if setting == "" else Path(setting).expanduser()
+    if path is None:
+        return Calibration(None, {}, "calibration: no config/calibration.yaml installed, "
+                                     "uncalibrated")  # fmt: skip
+    if not path.is_file():
+        raise ValueError(f"calibration_file: {path} does not exist")
+    try:
+        given = read_params(path, node)
+    except OSError as exc:
+        raise ValueError(f"calibration_file: {exc}") from exc
+    others = sorted(k for k in given if not k.startswith(ESTIMATOR_PREFIX))
+    if others:
+        raise ValueError(f"calibration_file {path}: holds non-estimator keys {others}")
+    try:
+        config = EstimatorConfig.from_flat(
+            {k[len(ESTIMATOR_PREFIX) :]: v for k, v in given.items()}
+        )
+    except ValueError as exc:
+        raise ValueError(f"calibration_file {path}: {exc}") from exc
+    flat = config.to_flat()
+    values = {k: flat[k[len(ESTIMATOR_PREFIX) :]] for k in sorted(given)}
+    shown = ", ".join(f"{k[len(ESTIMATOR_PREFIX) :]}={v:.6g}" for k, v in values.items()
+                      if isinstance(v, float))  # fmt: skip
+    return Calibration(path, values, f"calibration: {path} ({shown})")
+
+
+def resolved_values(
+    given: Mapping[str, Any], node: str = DEFAULT_NODE_NAME
+) -> tuple[dict[str, Any], Calibration]:
+    """Every parameter as the node resolves it: defaults, then the calibration named by
+    ``given`` (or the installed one), then ``given`` itself.
+
+    :raises ValueError: an undeclared key in ``given`` or a bad calibration.
+    """
+    values = all_defaults()
+    unknown = sorted(set(given) - set(values))
+    if unknown:
+        raise ValueError(f"parameters the node does not declare: {', '.join(unknown)}")
+    calibration = load_calibration(str(given.get(CALIBRATION_PARAMETER, "")), node)
+    values.update(calibration.values)
+    values.update(given)
+    return values, calibration
 
 
 def node_settings(values: Mapping[str, Any]) -> NodeSettings:

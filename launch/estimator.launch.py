@@ -4,9 +4,11 @@
     ros2 launch importance_node estimator.launch.py params_file:=/path/to/my.yaml \
         detections_type:=vision_msgs objects_topic:=/carla/ego_vehicle/detections3d
 
-The calibration file (``importance calibrate`` output: live normalization constants and
-threshold) is loaded after the parameter file, so its values win; point ``calibration_file`` at
-another calibration to use that one instead.
+The node takes its calibrated defaults (``importance calibrate`` output: live normalization
+constants and threshold) from its ``calibration_file`` parameter, by default the installed
+``config/calibration.yaml``, exactly as ``ros2 run`` does; ``calibration_file:=/path/to/c.yaml``
+uses another one, ``calibration_file:=none`` none. The parameter file does not set the
+calibrated keys, so it never overrides the calibration.
 
 ``use_sim_time`` defaults to true because the CARLA bridge and ``importance play --clock``
 publish ``/clock``.
@@ -26,6 +28,7 @@ def generate_launch_description() -> LaunchDescription:
     config = os.path.join(get_package_share_directory("importance_node"), "config")
     arguments = [
         DeclareLaunchArgument("params_file", default_value=os.path.join(config, "estimator.yaml")),
+        # The installed calibration, named explicitly (what the node's '' default finds).
         DeclareLaunchArgument(
             "calibration_file", default_value=os.path.join(config, "calibration.yaml")
         ),
@@ -40,8 +43,8 @@ def generate_launch_description() -> LaunchDescription:
         output="screen",
         parameters=[
             LaunchConfiguration("params_file"),
-            LaunchConfiguration("calibration_file"),
             {
+                "calibration_file": LaunchConfiguration("calibration_file"),
                 "use_sim_time": LaunchConfiguration("use_sim_time"),
                 "detections_type": LaunchConfiguration("detections_type"),
                 "objects_topic": LaunchConfiguration("objects_topic"),

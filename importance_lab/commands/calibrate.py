@@ -30,7 +30,11 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="labelled bag folders or folders of bags to calibrate on",
     )
     parser.add_argument(
-        "--out", type=Path, required=True, help="parameter YAML to write (load with --params-file)"
+        "--out",
+        type=Path,
+        required=True,
+        help="parameter YAML to write (keyed /**; the node takes it with "
+        "-p calibration_file:=FILE)",
     )
     parser.add_argument(
         "--params-file",
@@ -77,5 +81,5 @@ def run(args: argparse.Namespace) -> int:
     print(describe(result))
     for failure in result.failures:
         print(f"FAILED: {failure}")
-    print(f"wrote {write_calibration(result, args.out, args.node_name)}")
+    print(f"wrote {write_calibration(result, args.out)}")
     return 1 if result.failures else 0

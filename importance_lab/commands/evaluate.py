@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from importance_lab.evaluation.calibrate import overlap_warning
-from importance_lab.evaluation.params import NODE_NAME, node_values
+from importance_lab.evaluation.params import NODE_NAME, resolve
 from importance_lab.evaluation.pipeline import (
     evaluate_offline,
     evaluate_published,
@@ -50,7 +50,8 @@ def register(parser: argparse.ArgumentParser) -> None:
         type=Path,
         action="append",
         help="node parameter YAML to evaluate with (repeatable, applied in order, as for "
-        "the node; e.g. config/estimator.yaml then config/calibration.yaml)",
+        "the node); the calibration comes from calibration_file as in the node (default: "
+        "the installed config/calibration.yaml; calibration_file: none for none)",
     )
     parser.add_argument("--node-name", default=NODE_NAME, help="node name in --params-file")
     parser.add_argument(
@@ -82,11 +83,14 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print("--jobs must be >= 1", file=sys.stderr)
         return 2
+    calibration_file = None
     if args.published is not None:
         evaluation = evaluate_published(args.paths, args.published, args.topic)
     else:
         try:
-            values = node_values(args.params_file, args.node_name)
+            values, calibration = resolve(args.params_file, args.node_name)
+            calibration_file = calibration.path
+            print(calibration.note)
             config, settings = estimator_config(values), ReplaySettings.from_node(values)
         except (OSError, ValueError) as err:
             print(f"cannot use --params-file: {err}", file=sys.stderr)
@@ -97,7 +101,10 @@ def run(args: argparse.Namespace) -> int:
             args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
         )
     print_evaluation(evaluation)
-    for path in args.params_file or []:
+    files = list(args.params_file or [])
+    if calibration_file is not None and calibration_file not in files:
+        files.append(calibration_file)  # the calibration the node takes by default
+    for path in files:
         warning = overlap_warning(path, evaluation.scenes)
         if warning:
             print(warning)

@@ -22,7 +22,7 @@ import numpy as np
 
 from importance_lab.evaluation.methods import ObjectRecord, labels_of, ours_live
 from importance_lab.evaluation.metrics import best_f1, compute_scores
-from importance_lab.evaluation.params import NODE_NAME, write_params
+from importance_lab.evaluation.params import write_params
 from importance_lab.evaluation.pipeline import evaluate_offline
 from importance_lab.evaluation.replay import ReplaySettings
 from importance_lab.evaluation.tables import FULL
@@ -117,8 +117,9 @@ def calibrate(
     return Calibration(final, values, scenes, f1, len(live), failures, q, tuple(tried))
 
 
-def write_calibration(calibration: Calibration, path: Path, node: str = NODE_NAME) -> Path:
-    """The fitted keys as a ``--params-file`` YAML naming the calibration scenes."""
+def write_calibration(calibration: Calibration, path: Path) -> Path:
+    """The fitted keys as a ``--params-file`` YAML naming the calibration scenes, keyed
+    ``/**`` so that it applies to the node whatever its name."""
     comment = "\n".join([
         "Live normalization constants and importance threshold fitted by 'importance calibrate'",
         f"on {calibration.n} labelled objects; OT-F1 on that set {calibration.f1:.3f};",
@@ -126,7 +127,7 @@ def write_calibration(calibration: Calibration, path: Path, node: str = NODE_NAM
         "Evaluate on other scenes: 'importance eval' warns about any scene listed here.",
         f"{SCENES_COMMENT} {' '.join(calibration.scenes)}",
     ])  # fmt: skip
-    return write_params(path, calibration.values, comment, node)
+    return write_params(path, calibration.values, comment)
 
 
 def calibration_scenes(path: Path) -> set[str]:

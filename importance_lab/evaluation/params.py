@@ -3,8 +3,10 @@
 The node (:mod:`importance_node.parameters`) declares its own parameters (topics,
 sync, LiDAR mount) and ``estimator.<key>`` for every key of ``EstimatorConfig.to_flat()``;
 a params file nests them (``estimator: {normalization: {removal_max: ...}}``), which ROS
-flattens back with dots. Reading accepts either form under ``<node name>`` or ``/**``, and
-the values are turned into settings by the node's own functions.
+flattens back with dots. Reading (:mod:`importance_node.params_file`) accepts either form
+under ``<node name>`` or ``/**``; the values are resolved as the node resolves them
+(calibrated defaults included, :func:`importance_node.parameters.resolved_values`) and
+turned into settings by the node's own functions.
 """
 
 from __future__ import annotations
@@ -14,21 +16,17 @@ from typing import Any
 
 import yaml
 
+from importance_node import params_file
 from importance_node.core.config import EstimatorConfig
-from importance_node.parameters import ESTIMATOR_PREFIX, all_defaults, estimator_config
+from importance_node.parameters import (
+    DEFAULT_NODE_NAME,
+    ESTIMATOR_PREFIX,
+    Calibration,
+    estimator_config,
+    resolved_values,
+)
 
-NODE_NAME = "importance_estimator"
-
-
-def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(_flatten(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
+NODE_NAME = DEFAULT_NODE_NAME
 
 
 def read_params(path: Path, node: str = NODE_NAME) -> dict[str, Any]:
@@ -36,31 +34,31 @@ def read_params(path: Path, node: str = NODE_NAME) -> dict[str, Any]:
 
     :raises ValueError: when the file has no ``ros__parameters`` for that node.
     """
-    tree = yaml.safe_load(Path(path).read_text()) or {}
-    merged: dict[str, Any] = {}
-    for name in ("/**", node, f"/{node}"):
-        section = tree.get(name) if isinstance(tree, dict) else None
-        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
-            merged.update(_flatten(section["ros__parameters"]))
-    if not merged:
-        raise ValueError(f"{path}: no '{node}: ros__parameters:' (or '/**') section")
-    return merged
+    return params_file.read_params(path, node)
+
+
+def resolve(paths: list[Path] | None, node: str = NODE_NAME) -> tuple[dict[str, Any], Calibration]:
+    """Every node parameter as the node resolves it for these ``--params-file`` files
+    (applied in order): code defaults, then the calibration (``calibration_file``, by
+    default the installed one), then the files' values.
+
+    :raises ValueError: a key the node does not declare (a typo would be ignored by ROS)
+        or a bad calibration file.
+    """
+    given: dict[str, Any] = {}
+    for path in paths or []:
+        values = read_params(path, node)
+        try:
+            resolved_values(values, node)  # only to name the file of an unknown key
+        except ValueError as err:
+            raise ValueError(f"{path}: {err}") from err
+        given.update(values)
+    return resolved_values(given, node)
 
 
 def node_values(paths: list[Path] | None, node: str = NODE_NAME) -> dict[str, Any]:
-    """Every node parameter (:func:`~importance_node.parameters.all_defaults`) with the
-    files' values applied in order, as ``--params-file`` does.
-
-    :raises ValueError: a key the node does not declare (a typo would be ignored by ROS).
-    """
-    values = all_defaults()
-    for path in paths or []:
-        given = read_params(path, node)
-        unknown = sorted(set(given) - set(values))
-        if unknown:
-            raise ValueError(f"{path}: parameters the node does not declare: {', '.join(unknown)}")
-        values.update(given)
-    return values
+    """Every node parameter as the node would run with these params files (:func:`resolve`)."""
+    return resolve(paths, node)[0]
 
 
 def config_from_params(paths: list[Path] | None, node: str = NODE_NAME) -> EstimatorConfig:
@@ -68,9 +66,12 @@ def config_from_params(paths: list[Path] | None, node: str = NODE_NAME) -> Estim
     return estimator_config(node_values(paths, node))
 
 
-def write_params(path: Path, values: dict[str, Any], comment: str, node: str = NODE_NAME) -> Path:
+def write_params(
+    path: Path, values: dict[str, Any], comment: str, node: str = params_file.WILDCARD
+) -> Path:
     """Write flat :class:`EstimatorConfig` ``values`` as the node's ``estimator.*``
-    parameters in a nested ``--params-file`` YAML with a leading comment."""
+    parameters in a nested ``--params-file`` YAML with a leading comment, keyed ``/**``
+    by default so that it applies whatever the node is named."""
     nested: dict[str, Any] = {}
     for key, value in sorted(values.items()):
         *parents, leaf = (ESTIMATOR_PREFIX + key).split(".")

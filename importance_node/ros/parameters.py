@@ -13,7 +13,13 @@ from rcl_interfaces.msg import (
 
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.config_meta import ParamInfo, parameter_info
-from importance_node.parameters import ESTIMATOR_PREFIX, NODE_PARAMETERS, all_defaults
+from importance_node.parameters import (
+    CALIBRATION_PARAMETER,
+    ESTIMATOR_PREFIX,
+    NODE_PARAMETERS,
+    all_defaults,
+    load_calibration,
+)
 
 
 def _descriptor(name: str, value: Any, description: str, read_only: bool) -> Any:
@@ -49,14 +55,25 @@ def estimator_descriptor(name: str, value: Any, info: ParamInfo) -> Any:
 
 
 def declare_all(node: Any) -> dict[str, Any]:
-    """Declare every parameter on ``node``; returns name -> current value."""
+    """Declare every parameter on ``node``; returns name -> current value.
+
+    The ``estimator.*`` defaults are the calibration's where it has them (the file named
+    by ``calibration_file``, logged); explicit values still override them.
+
+    :raises ValueError: when the calibration file is bad.
+    """
     for name, spec in NODE_PARAMETERS.items():
         node.declare_parameter(
             name, spec.default, _descriptor(name, spec.default, spec.description, spec.read_only)
         )
+    calibration = load_calibration(
+        node.get_parameter(CALIBRATION_PARAMETER).value, node.get_fully_qualified_name()
+    )
+    node.get_logger().info(calibration.note)
     info = parameter_info(EstimatorConfig)
     for key, value in EstimatorConfig().to_flat().items():
         name = ESTIMATOR_PREFIX + key
-        default = list(value) if isinstance(value, tuple) else value
+        default = calibration.values.get(name, value)
+        default = list(default) if isinstance(default, tuple) else default
         node.declare_parameter(name, default, estimator_descriptor(name, default, info[key]))
     return {name: node.get_parameter(name).value for name in all_defaults()}

@@ -7,6 +7,7 @@ import yaml
 from importance_lab.cli import main
 from importance_lab.evaluation.calibrate import calibration_scenes, f1_threshold, overlap_warning
 from importance_lab.evaluation.params import NODE_NAME, config_from_params, read_params
+from importance_node.core.config import EstimatorConfig
 
 
 def test_f1_threshold_is_midway_below_the_optimum():
@@ -32,7 +33,8 @@ def test_calibrate_writes_loadable_params(scene_bag, tmp_path, capsys):
     ]
     assert main(argv) == 0
     tree = yaml.safe_load(out.read_text())
-    params = tree[NODE_NAME]["ros__parameters"]
+    assert list(tree) == ["/**"]  # applies whatever the node is named
+    params = tree["/**"]["ros__parameters"]
     assert set(params) == {"estimator"}
     assert set(params["estimator"]) == {"normalization", "threshold"}
     flat = read_params(out)
@@ -66,3 +68,27 @@ def test_params_files_apply_in_order_and_reject_typos(tmp_path):
     typo.write_text("/**:\n  ros__parameters:\n    estimator:\n      treshold: 0.7\n")
     with pytest.raises(ValueError, match=r"estimator\.treshold"):
         config_from_params([typo])
+
+
+def test_without_params_files_the_shipped_calibration_applies(tmp_path, repo_root):
+    shipped = read_params(repo_root / "config" / "calibration.yaml")
+    calibrated = config_from_params(None)
+    assert calibrated.threshold == pytest.approx(shipped["estimator.threshold"])
+    removal_max = shipped["estimator.normalization.removal_max"]
+    assert calibrated.normalization.removal_max == pytest.approx(removal_max)
+    # estimator.yaml leaves the calibrated keys alone, so it changes nothing of them
+    assert config_from_params([repo_root / "config" / "estimator.yaml"]) == calibrated
+    off = tmp_path / "off.yaml"
+    off.write_text("/**:\n  ros__parameters:\n    calibration_file: none\n")
+    assert config_from_params([off]) == EstimatorConfig()
+    other = tmp_path / "cal.yaml"
+    other.write_text("/**:\n  ros__parameters:\n    estimator:\n      threshold: 0.4\n")
+    given = tmp_path / "use.yaml"
+    given.write_text(f"/**:\n  ros__parameters:\n    calibration_file: {other}\n")
+    assert config_from_params([given]).threshold == pytest.approx(0.4)
+    assert config_from_params([given, off]).threshold == pytest.approx(0.5)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    sync:\n      tolerance: 0.1\n")
+    given.write_text(f"/**:\n  ros__parameters:\n    calibration_file: {bad}\n")
+    with pytest.raises(ValueError, match="non-estimator keys"):
+        config_from_params([given])

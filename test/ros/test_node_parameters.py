@@ -14,10 +14,12 @@ from rclpy.utilities import try_shutdown
 
 from importance_node.core.config import EstimatorConfig
 from importance_node.parameters import (
+    CALIBRATED_KEYS,
     ESTIMATOR_PREFIX,
     NODE_PARAMETERS,
     all_defaults,
     estimator_config,
+    load_calibration,
     node_settings,
 )
 from importance_node.ros.parameters import declare_all
@@ -39,11 +41,18 @@ def test_yaml_mirrors_every_parameter_and_default() -> None:
     text = (ROOT / "config" / "estimator.yaml").read_text()
     params = _flatten(yaml.safe_load(text)["/**"]["ros__parameters"])
     defaults = all_defaults()
-    assert sorted(params) == sorted(defaults)
+    # The calibrated keys are left to calibration_file: listed as comments only.
+    assert sorted(params) == sorted(set(defaults) - set(CALIBRATED_KEYS))
+    comments = [ln.strip() for ln in text.splitlines() if ln.strip().startswith("#")]
+    for name in CALIBRATED_KEYS:
+        leaf = name.split(".")[-1]
+        assert any(c.startswith((f"# {leaf}: ", f"#   {leaf}: ")) for c in comments), name
+        defaults.pop(name)
     for name, value in defaults.items():
         assert params[name] == value and type(params[name]) is type(value), name
     estimator_keys = {k for k in defaults if k.startswith(ESTIMATOR_PREFIX)}
-    assert {ESTIMATOR_PREFIX + k for k in EstimatorConfig().to_flat()} == estimator_keys
+    expected = {ESTIMATOR_PREFIX + k for k in EstimatorConfig().to_flat()}
+    assert expected - set(CALIBRATED_KEYS) == estimator_keys
 
 
 def test_yaml_comments_give_units_for_node_parameters() -> None:
@@ -90,7 +99,7 @@ def test_declared_parameters_have_types_and_descriptions() -> None:
     try:
         node = rclpy.create_node("param_probe")
         values = declare_all(node)
-        assert values == all_defaults()
+        assert values == {**all_defaults(), **load_calibration("").values}
         lidar = node.describe_parameter("lidar_topic")
         assert lidar.read_only and lidar.type == ParameterType.PARAMETER_STRING
         tolerance = node.describe_parameter("sync.tolerance")

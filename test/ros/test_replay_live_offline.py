@@ -22,8 +22,8 @@ from rclpy.utilities import try_shutdown
 from ros_test_scene import LIDAR, read_bag, scene_messages, write_bag
 from sensor_msgs.msg import PointCloud2
 
-from importance_node.core.config import EstimatorConfig
 from importance_node.estimator import ImportanceEstimator
+from importance_node.parameters import estimator_config, resolved_values
 from importance_node.ros import qos
 from msg_adapters.tick import PreparedTick, TickConfig
 from msg_adapters.time import header_ns
@@ -47,7 +47,8 @@ def _offline(
     bag: Path, only: set[int] | None = None
 ) -> dict[int, list[tuple[str, float, bool, int]]]:
     """The core's scores per sweep, run on ``only`` these sweeps (all when None)."""
-    estimator = ImportanceEstimator(EstimatorConfig())
+    # the node's own defaults: the installed calibration over EstimatorConfig()
+    estimator = ImportanceEstimator(estimator_config(resolved_values({})[0]))
     out = {}
     for prepared in _ticks(bag):
         if only is not None and prepared.tick.stamp_ns not in only:
