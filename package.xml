@@ -8,6 +8,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rmw_fastrtps_cpp</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -23,6 +26,11 @@
   <exec_depend>derived_object_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-sklearn</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- torch, rosbags (and, for the tests, mcap) have no rosdep key in
+       ros/rosdistro rosdep/python.yaml (python3-pytorch-pip is only an end-of-life
+       migration alias): they are installed by pip from requirements/ (README). -->
 
   <test_depend>python3-pytest</test_depend>
 
