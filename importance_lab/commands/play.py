@@ -18,7 +18,9 @@ def register(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=0.0,
         metavar="SECONDS",
-        help="wait at most this long until every played topic has a subscriber",
+        help="wait at most this long until every played topic that some node in the graph "
+        "subscribes to is matched (topics nobody subscribes to are not waited for); says "
+        "what it waits for and when it gives up",
     )
     parser.add_argument("--delay", type=float, default=0.0, help="[s] pause before playing")
     parser.add_argument(

@@ -13,8 +13,9 @@ topic is then left out).
 from __future__ import annotations
 
 import importlib
+import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,42 @@ from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
 CLOCK_TOPIC = "/clock"
+REPORT_PERIOD_S = 1.0
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+@dataclass(frozen=True)
+class SubscriberState:
+    """Which played topics are matched, wanted (subscribed in the graph, not yet matched)
+    and unwanted (no subscription anywhere in the graph)."""
+
+    matched: tuple[str, ...]
+    waiting: tuple[str, ...]
+    unsubscribed: tuple[str, ...]
+
+    @property
+    def ready(self) -> bool:
+        # Nothing subscribed yet may be discovery still in progress: not ready.
+        return bool(self.matched) and not self.waiting
+
+
+def subscriber_state(node: Node, publishers: Iterable[Any]) -> SubscriberState:
+    """Graph view of ``publishers``: a topic is matched when our publisher has a matched
+    subscription, waiting when some node subscribes to it but ours is not matched yet
+    (discovery in progress, or incompatible QoS)."""
+    matched, waiting, unsubscribed = [], [], []
+    for pub in sorted(set(publishers), key=lambda p: p.topic_name):
+        topic = pub.topic_name
+        if pub.get_subscription_count() > 0:
+            matched.append(topic)
+        elif node.count_subscribers(topic) > 0:
+            waiting.append(topic)
+        else:
+            unsubscribed.append(topic)
+    return SubscriberState(tuple(matched), tuple(waiting), tuple(unsubscribed))
 
 
 @dataclass(frozen=True)
@@ -34,8 +71,11 @@ class PlayOptions:
     :param clock: publish ``/clock`` from the bag time.
     :param clock_hz: [Hz] periodic ``/clock`` rate.
     :param topics: topics to play; None = all.
-    :param wait_for_subscribers: [s] wait at most this long for every topic to be matched.
+    :param wait_for_subscribers: [s] wait at most this long until every played topic that
+        some node in the graph subscribes to is matched by our publisher (topics nobody
+        subscribes to are not waited for); 0 = do not wait.
     :param start_delay: [s] pause after creating the publishers.
+    :param report: where progress lines go (which topics it waits for, when it gives up).
     """
 
     rate: float = 1.0
@@ -44,6 +84,7 @@ class PlayOptions:
     topics: Sequence[str] | None = None
     wait_for_subscribers: float = 0.0
     start_delay: float = 0.0
+    report: Callable[[str], None] = _stderr
 
 
 def message_class(msgtype: str) -> Any:
@@ -99,12 +140,32 @@ class BagPlayer:
             publishers[conn.id] = by_topic[conn.topic]
         return publishers
 
-    def _wait_for_subscribers(self, publishers: Iterable[Any]) -> None:
-        deadline = time.monotonic() + self.options.wait_for_subscribers
-        pending = [p for p in set(publishers) if p.topic_name != CLOCK_TOPIC]
-        while pending and time.monotonic() < deadline:
-            pending = [p for p in pending if p.get_subscription_count() == 0]
+    def _wait_for_subscribers(self, publishers: Iterable[Any]) -> SubscriberState | None:
+        """Wait until :attr:`SubscriberState.ready` or the timeout, saying what for."""
+        limit = self.options.wait_for_subscribers
+        if limit <= 0:
+            return None
+        report, pubs = self.options.report, list(set(publishers))
+        start = time.monotonic()
+        next_report = start
+        state = subscriber_state(self.node, pubs)
+        while not state.ready and time.monotonic() - start < limit:
+            if time.monotonic() >= next_report:
+                wanted = " ".join(state.waiting) or "(no node subscribes to a bag topic yet)"
+                report(f"play: waiting for subscribers on: {wanted}")
+                next_report += REPORT_PERIOD_S
             time.sleep(0.02)
+            state = subscriber_state(self.node, pubs)
+        waited = time.monotonic() - start
+        unsubscribed = " ".join(state.unsubscribed) or "none"
+        if state.ready:
+            report(f"play: matched {' '.join(state.matched)} after {waited:.1f} s "
+                   f"(not waited for, no subscriber: {unsubscribed})")  # fmt: skip
+        else:
+            still = " ".join(state.waiting) or "no node subscribes to any bag topic"
+            report(f"play: gave up waiting for subscribers after {limit:g} s; still "
+                   f"waiting for: {still}; playing anyway")  # fmt: skip
+        return state
 
     def play(self) -> int:
         """Publish every selected message; returns how many were published."""
@@ -114,7 +175,7 @@ class BagPlayer:
             clock = None
             if self.options.clock:
                 clock = self.node.create_publisher(Clock, CLOCK_TOPIC, 10)
-            self._wait_for_subscribers(publishers.values())
+            self._wait_for_subscribers([*publishers.values(), *([clock] if clock else [])])
             time.sleep(self.options.start_delay)
             messages = reader.messages(connections=connections)
             self._run(messages, publishers, clock)
