@@ -24,6 +24,7 @@
   <exec_depend>importance_msgs</exec_depend>
   <exec_depend>vision_msgs</exec_depend>
   <exec_depend>derived_object_msgs</exec_depend>
+  <exec_depend>autoware_perception_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>

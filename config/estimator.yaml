@@ -12,7 +12,7 @@
     objects_topic: "/carla/ego_vehicle/objects"  # object list input (read-only)
     route_topic: "/carla/ego_vehicle/waypoints"  # nav_msgs/Path route; '' = none (read-only)
     # object message family (read-only): derived_object_msgs (CARLA), vision_msgs, or
-    # autoware_perception_msgs (TrackedObjects; only where that package is installed)
+    # autoware_perception_msgs (TrackedObjects; the real package or our re-declaration)
     detections_type: "derived_object_msgs"
     ego_frame: ""  # ego frame id; '' = the odometry's child_frame_id
     lidar:

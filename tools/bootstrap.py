@@ -29,9 +29,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(os.environ.get("IMPORTANCE_VENV", ROOT / ".venv"))
 STAMP = VENV / ".importance_bootstrap.json"
-INTERFACES = ("importance_msgs", "vision_msgs", "derived_object_msgs")
+INTERFACES = ("importance_msgs", "vision_msgs", "derived_object_msgs", "autoware_perception_msgs")
 # Re-declared packages: built only where the real package is not installed.
-REDECLARED = ("vision_msgs", "derived_object_msgs")
+REDECLARED = ("vision_msgs", "derived_object_msgs", "autoware_perception_msgs")
 OURS_MARKER = ".importance_node_redeclared"
 MIN_FREE_GB = 4.0
 

@@ -1,7 +1,8 @@
 """The rosbags type store every bag reader and writer of the project uses.
 
 It is rosbags' Jazzy store plus the message packages this repository carries
-(``importance_msgs`` and the re-declared ``vision_msgs`` / ``derived_object_msgs``), read
+(``importance_msgs`` and the re-declared ``vision_msgs`` / ``derived_object_msgs`` /
+``autoware_perception_msgs``), read
 from their ``.msg`` files, so that bags written offline carry the same definitions and
 RIHS01 hashes as the live topics. Definitions are looked up in the installed packages'
 ``share/<pkg>/msg`` first (colcon install, the project venv, a ROS install via
@@ -18,8 +19,8 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-PACKAGES = ("importance_msgs", "vision_msgs", "derived_object_msgs")
-SOURCE_INTERFACES = Path(__file__).resolve().parent.parent / "interfaces"
+PACKAGES = ("importance_msgs", "vision_msgs", "derived_object_msgs", "autoware_perception_msgs")
+SOURCE_INTERFACES = Path(__file__).resolve().parents[2] / "interfaces"
 
 
 def _msg_dirs(package: str) -> list[Path]:

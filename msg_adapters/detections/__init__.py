@@ -5,8 +5,8 @@
 * ``derived_object_msgs``: ``derived_object_msgs/ObjectArray`` (CARLA bridge), see
   :mod:`.derived_objects`;
 * ``vision_msgs``: ``vision_msgs/Detection3DArray`` (4.1.1), see :mod:`.vision`;
-* ``autoware_perception_msgs``: ``TrackedObjects``, see :mod:`.autoware` (the node can
-  use it only where that package is installed).
+* ``autoware_perception_msgs``: ``TrackedObjects`` (1.12), see :mod:`.autoware` (the real
+  package, or the re-declaration in ``interfaces/`` where it is absent).
 
 Adding a family = one module with a converter to :class:`FramedObjects` and one
 :func:`register_adapter` call below.

@@ -1,7 +1,8 @@
 """``autoware_perception_msgs/TrackedObjects`` (1.12/1.13): UUID ids, twist in the object frame.
 
-The package is not installable here, so the node can only subscribe where it is installed;
-the converter reads attributes only and is tested with duck-typed messages. Conventions
+The real package is not installable from PyPI; ``interfaces/autoware_perception_msgs``
+re-declares the types used here wire-identically (same RIHS01 hashes), built only where the
+real package is absent. The converter reads attributes only. Conventions
 (ros_interfaces.md §3): ``object_id.uuid`` is 16 bytes -> 32 lowercase hex digits; the
 class is the classification with the highest probability; ``kinematics`` pose is the box
 centre; the twist is in the **object frame** and is rotated by the object yaw into the
@@ -86,6 +87,47 @@ def framed_objects_from_tracked_objects(msg: Any) -> FramedObjects:
     """Boxes and header-frame ground velocities of a ``TrackedObjects`` message."""
     items, rejected = convert_all(msg.objects, _convert_object)
     return assemble(msg.header.frame_id, header_ns(msg), items, rejected)
+
+
+REVERSE_LABELS = {ObjectClass.VEHICLE: 1, ObjectClass.CYCLIST: 6, ObjectClass.PEDESTRIAN: 7}
+
+
+def tracked_objects_from_framed_objects(objects: FramedObjects) -> Any:
+    """``TrackedObjects`` in Autoware conventions (centre poses, BOUNDING_BOX shapes, twist
+    in the object frame, UUIDs from decimal ids); NaN velocities are written as 0."""
+    from autoware_perception_msgs.msg import (  # rclpy classes, on demand
+        ObjectClassification,
+        TrackedObject,
+        TrackedObjects,
+    )
+
+    from msg_adapters.frames import quaternion_from_yaw
+    from msg_adapters.time import stamp_from_ns
+
+    msg = TrackedObjects()
+    msg.header.frame_id = objects.frame_id
+    msg.header.stamp = stamp_from_ns(objects.stamp_ns)
+    for ident, cls, box, vel in zip(
+        objects.ids, objects.classes, objects.boxes, objects.velocities, strict=True
+    ):
+        obj = TrackedObject(existence_probability=1.0)
+        obj.object_id.uuid = list(int(ident).to_bytes(16, "big"))
+        label = REVERSE_LABELS.get(ObjectClass(int(cls)), 0)
+        obj.classification = [ObjectClassification(label=label, probability=1.0)]
+        pose = obj.kinematics.pose_with_covariance.pose
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in box[:3])
+        q = quaternion_from_yaw(float(box[6]))
+        pose.orientation.x, pose.orientation.y = q[0], q[1]
+        pose.orientation.z, pose.orientation.w = q[2], q[3]
+        vx, vy = np.nan_to_num(vel)
+        c, s = math.cos(box[6]), math.sin(box[6])  # header frame -> object frame
+        twist = obj.kinematics.twist_with_covariance.twist
+        twist.linear.x, twist.linear.y = float(c * vx + s * vy), float(-s * vx + c * vy)
+        obj.shape.type = BOUNDING_BOX
+        obj.shape.dimensions.x, obj.shape.dimensions.y = float(box[3]), float(box[4])
+        obj.shape.dimensions.z = float(box[5])
+        msg.objects.append(obj)
+    return msg
 
 
 ADAPTER = DetectionAdapter(

@@ -143,5 +143,5 @@ def test_autoware_tracked_objects_duck_typed() -> None:
     # 2 m/s along the object's heading (0.5 rad) in the header frame.
     np.testing.assert_allclose(out.velocities[0], [2 * math.cos(0.5), 2 * math.sin(0.5)])
     assert out.rejected == ("object #2: UUID has 15 bytes, expected 16",)
-    with pytest.raises(ValueError, match="not installed"):
-        adapter.message_class()
+    # the re-declared (or real) package is installed: the node can subscribe
+    assert adapter.message_class().__name__ == "TrackedObjects"

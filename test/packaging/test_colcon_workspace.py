@@ -64,6 +64,7 @@ def _sourced_env(ws: Path) -> dict[str, str]:
 def test_colcon_builds_every_package(workspace: Path) -> None:
     installed = sorted(p.name for p in (workspace / "install").iterdir() if p.is_dir())
     assert installed == [
+        "autoware_perception_msgs",
         "derived_object_msgs",
         "importance_msgs",
         "importance_node",

@@ -13,6 +13,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
+from autoware_perception_msgs.msg import TrackedObjects  # noqa: E402
 from derived_object_msgs.msg import ObjectArray  # noqa: E402
 from importance_msgs.msg import ObjectImportance, ObjectImportanceArray  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -35,6 +36,26 @@ REFERENCE_HASHES = {
     ),
     "derived_object_msgs/msg/Object": (
         "RIHS01_e1f0a53586534c782bbb1f46627230ba2e03135a3623c0f6e32ba7f67db35478"
+    ),
+    # Computed with rosbags 0.11.9 (Typestore.hash_rihs01) from the real .msg files of
+    # github.com/autowarefoundation/autoware_msgs, autoware_perception_msgs/msg/
+    # (TrackedObjects.msg @4d89988, TrackedObject.msg and TrackedObjectKinematics.msg
+    # @50e4060, ObjectClassification.msg @3dffd27, Shape.msg @ef441a7); the TrackedObjects
+    # value equals the one recorded for release 1.12.0.
+    "autoware_perception_msgs/msg/TrackedObjects": (
+        "RIHS01_3559bd4e62ce8a4d96e32720c02bbe656cc090bb2b3f3f91f52a7c3ab095417a"
+    ),
+    "autoware_perception_msgs/msg/TrackedObject": (
+        "RIHS01_3feae2f15953814466d9c0b88485f423d18d94c351877d8fd1645270222c3526"
+    ),
+    "autoware_perception_msgs/msg/TrackedObjectKinematics": (
+        "RIHS01_9bcc5af91f7802926c091b89fea44d29f8ce04cb34bd62b98844afab21e49ec7"
+    ),
+    "autoware_perception_msgs/msg/ObjectClassification": (
+        "RIHS01_38131fef2df46486c20c12c238faf778328309f4c3e9daa6ffd621732e48dd19"
+    ),
+    "autoware_perception_msgs/msg/Shape": (
+        "RIHS01_1a32ac3073c17e4822d39b7f4c263eb1c4a2bacbf707d6db96e77e867063562b"
     ),
 }
 
@@ -120,6 +141,7 @@ def test_object_importance_array_round_trip(context: object) -> None:
         (ObjectImportanceArray, "importance_msgs/msg/ObjectImportanceArray"),
         (Detection3DArray, "vision_msgs/msg/Detection3DArray"),
         (ObjectArray, "derived_object_msgs/msg/ObjectArray"),
+        (TrackedObjects, "autoware_perception_msgs/msg/TrackedObjects"),
     ],
 )
 def test_advertised_type_hash_equals_rosbags_hash(
