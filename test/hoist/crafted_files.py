@@ -39,6 +39,46 @@ class _PointerArray:
         return (reconstruct, (np.ndarray, (0,), b"b"), state)
 
 
+class _Dtype:
+    """``numpy.dtype(descr)`` with the BUILD ``state`` given."""
+
+    def __init__(self, descr: str, state: tuple[object, ...]) -> None:
+        self.descr, self.state = descr, state
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (np.dtype, (self.descr, False, True), self.state)
+
+
+class _Array:
+    """``_reconstruct(ndarray, (0,), b'b')`` with the BUILD ``state`` given."""
+
+    def __init__(self, state: tuple[object, ...]) -> None:
+        self.state = state
+
+    def __reduce__(self) -> tuple[object, ...]:
+        reconstruct = np.ndarray.__reduce__(np.zeros(1))[0]
+        return (reconstruct, (np.ndarray, (0,), b"b"), self.state)
+
+
+def huge_shape_pickle() -> bytes:
+    """An array state claiming 2**124 float64 elements over no data: ``MemoryError``."""
+    return pickle.dumps(_Array((1, (2**62, 2**62), np.dtype("f8"), False, b"")), protocol=3)
+
+
+def forged_unicode_pickle() -> bytes:
+    """A ``U1`` dtype whose state claims a 3-byte item: reading it raises ``SystemError``
+    ("invalid maximum character passed to PyUnicode_New")."""
+    dtype = _Dtype("U1", (3, "<", None, None, None, 3, 4, 8))
+    return pickle.dumps(_Array((1, (1,), dtype, False, b"123")), protocol=3)
+
+
+def forged_fields_pickle() -> bytes:
+    """A void dtype whose state carries a bogus fields dict: its repr raises
+    ``SystemError`` ("error return without exception set")."""
+    dtype = _Dtype("V8", (3, "|", None, ("a",), {"a": 5}, 8, 1, 0))
+    return pickle.dumps(_Array((1, (1,), dtype, False, b"12345678")), protocol=3)
+
+
 class _ZeroStrideArray:
     """``numpy.ndarray`` called directly: 10**15 float64 elements over 8 bytes."""
 

@@ -119,6 +119,9 @@ def test_shipped_789mb_object_array_file_is_refused() -> None:
         ("colliding_keys", crafted.colliding_keys_pickle, "key"),
         ("deep", lambda: crafted.nested_pickle(100_000), "nested deeper"),
         ("cycle", crafted.cyclic_pickle, "cycle"),
+        ("memory_error", crafted.huge_shape_pickle, "bytes of data"),
+        ("system_error_unicode", crafted.forged_unicode_pickle, "item size 3"),
+        ("system_error_fields", crafted.forged_fields_pickle, "only plain dtypes"),
     ],
 )
 def test_crafted_pickles_are_refused(
