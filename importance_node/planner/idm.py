@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TypeVar
 
+import numpy as np
+import numpy.typing as npt
 import torch
 
 from importance_node.core.config import PlannerConfig
@@ -100,7 +103,8 @@ def corridor_points(
     return idx[near], s[near], tangent[near]
 
 
-Num = TypeVar("Num", float, torch.Tensor)
+FloatArray = npt.NDArray[np.float64]
+Num = TypeVar("Num", float, FloatArray, torch.Tensor)
 Bound = Callable[[Num, float], Num]
 
 
@@ -110,63 +114,102 @@ def desired_speed(cfg: PlannerConfig, speed: float) -> float:
     return min(v_des, cfg.max_speed)
 
 
+@dataclass(frozen=True, slots=True)
+class IdmConstants:
+    """What every IDM substep needs, computed once per rollout."""
+
+    h: float  # [s] substep
+    sqrt_ab: float  # 2 sqrt(a b) [m/s^2]
+    v_des: float
+    min_gap: float
+    headway: float
+    max_accel: float
+    max_decel: float
+    exponent: float
+
+    @staticmethod
+    def of(cfg: PlannerConfig, v_des: float) -> IdmConstants:
+        sqrt_ab = 2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)
+        return IdmConstants(
+            cfg.dt / cfg.substeps, sqrt_ab, v_des, cfg.min_gap, cfg.headway,
+            cfg.max_accel, cfg.max_decel, cfg.exponent,
+        )  # fmt: skip
+
+
 def idm_step(
     v: Num,
     x: Num,
     lead: Num,
     v_lead: Num,
-    v_des: float,
-    cfg: PlannerConfig,
+    c: IdmConstants,
     at_least: Bound[Num],
     at_most: Bound[Num],
 ) -> tuple[Num, Num, Num]:
-    """One IDM substep (``dt / substeps``, trapezoidal position update): the only one.
+    """One IDM substep (trapezoidal position update): the only one.
 
-    Written once for Python floats (``at_least=max``, ``at_most=min``) and for tensors
-    (``torch.clamp_min`` / ``torch.clamp_max``), with the same operations in the same order,
-    so every caller integrates identically.
+    Written once for Python floats (``at_least=max``, ``at_most=min``), numpy arrays
+    (``np.maximum`` / ``np.minimum``) and tensors (``torch.clamp_min`` /
+    ``torch.clamp_max``), with the same operations in the same order, so every caller
+    integrates identically.
 
     :param v: ego speed [m/s]; ``x``: distance travelled [m]; ``lead``: the leader's
         position along the path [m] (``inf`` for a free road); ``v_lead``: its speed.
     :returns: the new ``(v, x, lead)``.
     """
-    h = cfg.dt / cfg.substeps
-    sqrt_ab = 2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)
     gap = at_least(lead - x, 1e-3)
-    s_star = cfg.min_gap + at_least(v * cfg.headway + v * (v - v_lead) / sqrt_ab, 0.0)
-    acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
-    acc = at_most(at_least(acc, -cfg.max_decel), cfg.max_accel)
-    v_new = at_least(v + acc * h, 0.0)
-    return v_new, x + 0.5 * (v + v_new) * h, lead + v_lead * h
+    s_star = c.min_gap + at_least(v * c.headway + v * (v - v_lead) / c.sqrt_ab, 0.0)
+    acc = c.max_accel * (1.0 - (v / c.v_des) ** c.exponent - (s_star / gap) ** 2)
+    acc = at_most(at_least(acc, -c.max_decel), c.max_accel)
+    v_new = at_least(v + acc * c.h, 0.0)
+    return v_new, x + 0.5 * (v + v_new) * c.h, lead + v_lead * c.h
 
 
 def rollout_floats(
     gap0: float, v_lead: float, speed: float, v_des: float, cfg: PlannerConfig
 ) -> list[float]:
     """One IDM rollout in Python floats: distance [m] at each waypoint time."""
+    c = IdmConstants.of(cfg, v_des)
     v, x, lead, out = speed, 0.0, gap0, []
     for step in range(cfg.steps * cfg.substeps):
-        v, x, lead = idm_step(v, x, lead, v_lead, v_des, cfg, max, min)
+        v, x, lead = idm_step(v, x, lead, v_lead, c, max, min)
         if (step + 1) % cfg.substeps == 0:
             out.append(x)
     return out
+
+
+def rollout_arrays(
+    gap0: FloatArray, v_lead: FloatArray, speed: float, v_des: float, cfg: PlannerConfig
+) -> FloatArray:
+    """All rows at once in host arrays: (R,) gaps and leader speeds -> (R, K) distances."""
+    c = IdmConstants.of(cfg, v_des)
+    v, x, lead = np.full_like(gap0, speed), np.zeros_like(gap0), gap0
+    out = []
+    for step in range(cfg.steps * cfg.substeps):
+        v, x, lead = idm_step(v, x, lead, v_lead, c, np.maximum, np.minimum)
+        if (step + 1) % cfg.substeps == 0:
+            out.append(x)
+    return np.stack(out, axis=1)
 
 
 def rollout_tensors(
     gap0: torch.Tensor, v_lead: torch.Tensor, speed: float, v_des: float, cfg: PlannerConfig
 ) -> torch.Tensor:
     """All rows at once on their device: (R,) gaps and leader speeds -> (R, K) distances."""
+    c = IdmConstants.of(cfg, v_des)
     v, x, lead = torch.full_like(gap0, speed), torch.zeros_like(gap0), gap0
     out = []
     for step in range(cfg.steps * cfg.substeps):
-        v, x, lead = idm_step(v, x, lead, v_lead, v_des, cfg, torch.clamp_min, torch.clamp_max)
+        v, x, lead = idm_step(v, x, lead, v_lead, c, torch.clamp_min, torch.clamp_max)
         if (step + 1) % cfg.substeps == 0:
             out.append(x)
     return torch.stack(out, dim=1)
 
 
-# On the CPU, up to this many distinct leaders roll out on Python floats (cheaper than
-# tensor ops for a handful of rows); otherwise, and on any other device, as tensors.
+# Devices whose memory is the host's: there a rollout runs on host numbers, since a tensor
+# op costs microseconds of overhead and a rollout is ~100 substeps of ~15 tiny ops
+# (measured on the CPU: 20 leaders 1.3 ms as numpy arrays, 4.5 ms as tensors). Up to
+# SCALAR_ROWS distinct leaders it uses Python floats, cheaper still.
+HOST_ROLLOUT_DEVICES = ("cpu",)
 SCALAR_ROWS = 8
 
 
@@ -176,7 +219,9 @@ def idm_rollout(
     """Distance travelled along the path at each waypoint time, IDM against a leader.
 
     Rows that share a leader (gap and speed) share a rollout: most removals do not
-    change the leader, so a batch of B rows usually needs a handful of rollouts.
+    change the leader, so a batch of B rows usually needs a handful of rollouts. On an
+    accelerator they run as tensors on it; on the CPU as host numbers (no copy: the
+    tensors already live there).
 
     :param gap0: (B,) initial bumper-to-obstacle gap [m], ``inf`` for a free road.
     :param v_lead: (B,) leader speed along the path [m/s] (>= 0), constant.
@@ -185,11 +230,14 @@ def idm_rollout(
     v_des = desired_speed(cfg, speed)
     rows = torch.stack([gap0, v_lead], dim=1).to(torch.float64)
     unique, inverse = torch.unique(rows, dim=0, return_inverse=True)
-    if unique.device.type == "cpu" and unique.shape[0] <= SCALAR_ROWS:
+    if unique.device.type not in HOST_ROLLOUT_DEVICES:
+        dist = rollout_tensors(unique[:, 0], unique[:, 1], speed, v_des, cfg)
+    elif unique.shape[0] <= SCALAR_ROWS:
         floats = [rollout_floats(g, vl, speed, v_des, cfg) for g, vl in unique.tolist()]
         dist = torch.tensor(floats, dtype=torch.float64)
     else:
-        dist = rollout_tensors(unique[:, 0], unique[:, 1], speed, v_des, cfg)
+        host = unique.numpy()
+        dist = torch.from_numpy(rollout_arrays(host[:, 0], host[:, 1], speed, v_des, cfg))
     return dist[inverse]
 
 

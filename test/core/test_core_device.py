@@ -1,7 +1,7 @@
 """One device per tick: between the two edges of the scoring stage, nothing crosses to
 the host.
 
-The tick runs on the CPU with the planner's CPU-only float shortcut switched off, so the
+The tick runs on the CPU with the planner's CPU-only host rollouts switched off, so the
 code path is the one a GPU runs. Every host crossing torch offers (``.cpu()``,
 ``.numpy()``, ``.tolist()``, ``.item()``, Python number conversions, tensors made from
 host data) is recorded with the project function that asked for it; only the edges,
@@ -50,7 +50,7 @@ def crossings(monkeypatch: pytest.MonkeyPatch) -> list[str]:
         monkeypatch.setattr(torch.Tensor, name, _recording(original, name, seen))
     for name in MADE_FROM_HOST:
         monkeypatch.setattr(torch, name, _recording(getattr(torch, name), name, seen))
-    monkeypatch.setattr(idm, "SCALAR_ROWS", 0)
+    monkeypatch.setattr(idm, "HOST_ROLLOUT_DEVICES", ())
     return seen
 
 

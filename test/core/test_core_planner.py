@@ -9,7 +9,12 @@ from importance_node.core.config import EstimatorConfig, PlannerConfig
 from importance_node.core.geometry import in_box
 from importance_node.estimator import ImportanceEstimator
 from importance_node.planner import idm
-from importance_node.planner.idm import idm_rollout, rollout_floats, rollout_tensors
+from importance_node.planner.idm import (
+    idm_rollout,
+    rollout_arrays,
+    rollout_floats,
+    rollout_tensors,
+)
 
 
 def test_plan_stops_behind_a_static_obstacle_and_never_reverses():
@@ -19,24 +24,29 @@ def test_plan_stops_behind_a_static_obstacle_and_never_reverses():
     assert np.all(np.diff(plan[:, 0]) >= -1e-9)
 
 
-def test_float_and_tensor_rollouts_agree(monkeypatch):
+def test_float_array_and_tensor_rollouts_agree(monkeypatch):
     cfg = PlannerConfig()
     rng = np.random.default_rng(0)
     gaps, vls = rng.uniform(0.0, 60.0, 12), rng.uniform(0.0, 10.0, 12)
     gaps[0] = np.inf
     tensors = rollout_tensors(torch.from_numpy(gaps), torch.from_numpy(vls), 7.0, 8.0, cfg)
+    arrays = rollout_arrays(gaps, vls, 7.0, 8.0, cfg)
     assert tensors.dtype == torch.float64 and tensors.shape == (12, cfg.steps)
+    assert arrays.dtype == np.float64 and arrays.shape == (12, cfg.steps)
+    assert np.allclose(arrays, tensors.numpy(), atol=1e-12)
     for i in range(12):
-        floats = rollout_floats(gaps[i], vls[i], 7.0, 8.0, cfg)
-        assert np.allclose(floats, tensors[i].numpy(), atol=1e-12)
-    # Both branches of the rollout (floats for few leaders, tensors for many) agree, and
-    # rows that share a leader share its rollout.
+        assert np.allclose(rollout_floats(gaps[i], vls[i], 7.0, 8.0, cfg), arrays[i], atol=1e-12)
+    # Every branch of the rollout (floats for few leaders, arrays for many, tensors off
+    # the host) agrees, and rows that share a leader share its rollout.
     g, v = torch.from_numpy(np.r_[gaps, gaps[:3]]), torch.from_numpy(np.r_[vls, vls[:3]])
-    many = idm_rollout(g, v, 7.0, cfg)
+    branches = [idm_rollout(g, v, 7.0, cfg)]
     monkeypatch.setattr(idm, "SCALAR_ROWS", 100)
-    few = idm_rollout(g, v, 7.0, cfg)
-    assert torch.allclose(many, few, atol=1e-12)
-    assert torch.equal(few[12:], few[:3]) and torch.equal(many[12:], many[:3])
+    branches.append(idm_rollout(g, v, 7.0, cfg))
+    monkeypatch.setattr(idm, "HOST_ROLLOUT_DEVICES", ())
+    branches.append(idm_rollout(g, v, 7.0, cfg))
+    for out in branches:
+        assert torch.allclose(out, branches[0], atol=1e-12)
+        assert torch.equal(out[12:], out[:3])
 
 
 class _ShiftModel(torch.nn.Module):
