@@ -16,7 +16,8 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
-    package_data={PACKAGE: ["py.typed"]},
+    # The HUD page ships inside the package (no CDN): installed with it by pip and colcon.
+    package_data={PACKAGE: ["py.typed"], f"{PACKAGE}.consumers": ["hud_static/*"]},
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="importance_node developers",
@@ -27,6 +28,8 @@ setup(
     entry_points={
         "console_scripts": [
             "estimator = importance_node.ros.main:main",
+            "alert = importance_node.ros.alert_node:main",
+            "hud = importance_node.ros.hud_node:main",
             "importance = importance_lab.cli:main",
         ],
     },

@@ -43,8 +43,20 @@ NS_BOX, NS_LABEL = "importance/box", "importance/label"
 NS_PLAN, NS_COUNTERFACTUAL = "importance/ego_plan", "importance/counterfactual"
 
 
-def _nan_if_missing(value: float) -> float:
-    return float(value) if math.isfinite(value) else math.nan
+# Causes whose score comes from a perturbed future that conflicts with the ego plan: only
+# these have a conflict time. A removal or proximity score has none, even when some
+# perturbation also conflicted (its time would describe a cause the message does not name).
+PERTURBATION_CAUSES = frozenset(
+    c for c in Cause if c not in (Cause.NONE, Cause.REMOVAL, Cause.PROXIMITY)
+)
+
+
+def message_time_to_conflict(score: ObjectScore) -> float:
+    """The published ``time_to_conflict``: NaN unless the cause is a conflicting perturbation."""
+    value = float(score.time_to_conflict)
+    if Cause(score.cause) not in PERTURBATION_CAUSES or not math.isfinite(value):
+        return math.nan
+    return value
 
 
 def object_importance_array_from_result(
@@ -70,7 +82,7 @@ def object_importance_array_from_result(
         item.removal_score = float(score.removal)
         item.perturbation_score = float(score.perturbation)
         item.cause = int(score.cause)
-        item.time_to_conflict = _nan_if_missing(score.time_to_conflict)
+        item.time_to_conflict = message_time_to_conflict(score)
         msg.objects.append(item)
     return msg
 

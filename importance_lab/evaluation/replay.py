@@ -156,6 +156,41 @@ class _BagTicks:
             yield prepared.tick
 
 
+def _open(bag: Path, settings: ReplaySettings, stop_ns: int) -> _BagTicks:
+    try:
+        with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
+            return _BagTicks(reader, settings, stop_ns)
+    except MissingTopicError:
+        raise
+    except Exception as exc:  # rosbags raises many unrelated types for broken bags
+        raise BagReadError(f"{bag}: cannot read bag: {type(exc).__name__}: {exc}") from exc
+
+
+def replay_ticks(
+    bag: Path,
+    config: EstimatorConfig,
+    settings: ReplaySettings | None = None,
+    notes: list[str] | None = None,
+) -> Iterator[tuple[TickInput, ImportanceResult]]:
+    """Every tick of the bag as the node would run it: (tick input, result) in order.
+
+    Dropped sweeps and refused ticks are appended to ``notes`` with their reason.
+
+    :raises BagReadError: the bag cannot be opened or decoded.
+    :raises MissingTopicError: the bag lacks the LiDAR or odometry topic.
+    """
+    notes = notes if notes is not None else []
+    source = _open(bag, settings or ReplaySettings.from_node(), 2**63 - 1)
+    estimator = ImportanceEstimator(config)
+    for tick in source.ticks(notes):
+        try:
+            result = estimator.step(tick)
+        except InvalidInputError as err:  # the node reports these and goes on
+            notes.append(f"sweep {tick.stamp_ns}: estimator refused the tick: {err}")
+            continue
+        yield tick, result
+
+
 def replay_bag(
     bag: Path,
     config: EstimatorConfig,
@@ -172,13 +207,7 @@ def replay_bag(
     """
     settings = settings or ReplaySettings.from_node()
     replay = Replay()
-    try:
-        with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
-            source = _BagTicks(reader, settings, max(stamps) if stamps else -1)
-    except MissingTopicError:
-        raise
-    except Exception as exc:  # rosbags raises many unrelated types for broken bags
-        raise BagReadError(f"{bag}: cannot read bag: {type(exc).__name__}: {exc}") from exc
+    source = _open(bag, settings, max(stamps) if stamps else -1)
     estimator = ImportanceEstimator(config)
     for tick in source.ticks(replay.notes):
         try:

@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
+from rclpy.node import Node
 from rclpy.utilities import remove_ros_args, try_shutdown
 
 DESCRIPTION = """\
@@ -28,14 +34,61 @@ every parameter, its unit and default: config/estimator.yaml (share/importance_n
 """
 
 
-def _parse(argv: list[str]) -> argparse.Namespace:
+def _parse(argv: list[str], prog: str, description: str, epilog: str) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
-        prog="estimator",
-        description=DESCRIPTION,
-        epilog=EPILOG,
+        prog=prog,
+        description=description,
+        epilog=epilog,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     return parser.parse_args(remove_ros_args(argv)[1:])
+
+
+def run_node(
+    prog: str,
+    description: str,
+    epilog: str,
+    make_node: Callable[[], Node],
+    args: list[str] | None = None,
+    threads: int = 1,
+) -> int:
+    """Parse ``--help``, init rclpy, spin ``make_node()`` until Ctrl-C or shutdown.
+
+    ``make_node`` is called after ``rclpy.init`` (so it may import heavy modules then).
+
+        :return: 0 on a normal stop, 2 when the parameters are invalid at start, 1 when the
+        node cannot start (an OSError such as a port in use).
+    """
+    argv = list(sys.argv if args is None else [prog, *args])
+    _parse(argv, prog, description, epilog)  # --help, or an error for stray non-ROS arguments
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = make_node()
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else (
+            SingleThreadedExecutor())  # fmt: skip
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as err:  # invalid parameters: a clear message, no traceback
+        print(f"{prog}: invalid parameters: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # e.g. the HUD's port is taken
+        print(f"{prog}: {err}", file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        try_shutdown()
+    return 0
+
+
+def _estimator() -> Node:
+    # Imported after init so that ``--ros-args`` errors surface first and fast.
+    from importance_node.ros.node import EstimatorNode
+
+    return EstimatorNode()
 
 
 def main(args: list[str] | None = None) -> int:
@@ -43,28 +96,7 @@ def main(args: list[str] | None = None) -> int:
 
     :return: 0 on a normal stop, 2 when the parameters are invalid at start.
     """
-    argv = list(sys.argv if args is None else ["estimator", *args])
-    _parse(argv)  # --help, or an error for stray non-ROS arguments
-    rclpy.init(args=argv)
-    # Imported after init so that ``--ros-args`` errors surface first and fast.
-    from importance_node.ros.node import EstimatorNode
-
-    node = None
-    try:
-        node = EstimatorNode()
-        executor = MultiThreadedExecutor(num_threads=3)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as err:  # invalid parameters: a clear message, no traceback
-        print(f"estimator: invalid parameters: {err}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        try_shutdown()
-    return 0
+    return run_node("estimator", DESCRIPTION, EPILOG, _estimator, args, threads=3)
 
 
 if __name__ == "__main__":

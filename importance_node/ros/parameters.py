@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 
 from importance_node.core.config import EstimatorConfig
-from importance_node.parameters import ESTIMATOR_PREFIX, NODE_PARAMETERS, all_defaults
+from importance_node.parameters import ESTIMATOR_PREFIX, NODE_PARAMETERS, Spec, all_defaults
 
 
 def _descriptor(name: str, value: Any, description: str, read_only: bool) -> Any:
@@ -26,12 +27,18 @@ def _descriptor(name: str, value: Any, description: str, read_only: bool) -> Any
     return ParameterDescriptor(name=name, type=kind, description=description, read_only=read_only)
 
 
-def declare_all(node: Any) -> dict[str, Any]:
-    """Declare every parameter on ``node``; returns name -> current value."""
-    for name, spec in NODE_PARAMETERS.items():
+def declare_specs(node: Any, specs: Mapping[str, Spec]) -> dict[str, Any]:
+    """Declare each :class:`Spec` on ``node``; returns name -> current value."""
+    for name, spec in specs.items():
         node.declare_parameter(
             name, spec.default, _descriptor(name, spec.default, spec.description, spec.read_only)
         )
+    return {name: node.get_parameter(name).value for name in specs}
+
+
+def declare_all(node: Any) -> dict[str, Any]:
+    """Declare every estimator node parameter on ``node``; returns name -> current value."""
+    declare_specs(node, NODE_PARAMETERS)
     for key, value in EstimatorConfig().to_flat().items():
         name = ESTIMATOR_PREFIX + key
         default = list(value) if isinstance(value, tuple) else value

@@ -37,3 +37,12 @@ OUTPUT = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+# The alert: RELIABLE, and the latest one kept for late joiners (a HUD started after the
+# alert node still shows the current alert; VOLATILE subscribers match too).
+ALERT = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)

@@ -12,6 +12,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ObjectImportance.msg"
   "msg/ObjectImportanceArray.msg"
+  "msg/ImportanceAlert.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -48,5 +48,7 @@ float32 perturbation_score
 # One of the CAUSE_* constants.
 uint8 cause
 
-# Predicted time from the sensor stamp to the conflict behind the score [s]; NaN when none.
+# Predicted time from the sensor stamp to the conflict behind the score [s]: finite only
+# when cause is a perturbation (CAUSE_OBJECT_* or CAUSE_EGO_*) whose perturbed future
+# conflicts with the ego; NaN otherwise (CAUSE_NONE, CAUSE_REMOVAL, CAUSE_PROXIMITY).
 float32 time_to_conflict

@@ -1,0 +1,155 @@
+// Driver HUD: draws the estimator's ticks pushed by the hud node over a WebSocket.
+// Ego-centred view (x forward = up, y left = left), objects coloured green -> red by
+// importance, the important ones labelled with cause and time to conflict, the ego plan,
+// the alert as a banner. Reconnects by itself; "no data" when the stream is stale.
+// Timing: window.hud.latencies holds, per drawn tick, drawn time - header stamp [ms]
+// (both on this machine's clock; the hud bench publishes with stamp = publish time).
+"use strict";
+
+const hud = {
+  latencies: [], frames: 0, received: 0, superseded: 0, connects: 0,
+  staleTimeout: 0.5, viewRange: 40, maxLabels: 5, last: null, lastAt: 0, serverStale: true,
+};
+window.hud = hud;
+
+const canvas = document.getElementById("view");
+const ctx = canvas.getContext("2d");
+const statusEl = document.getElementById("status");
+const bannerEl = document.getElementById("banner");
+const nodataEl = document.getElementById("nodata");
+const topEl = document.getElementById("top");
+const metaEl = document.getElementById("meta");
+let pending = null;
+let scheduled = false;
+
+function nowMs() { return performance.timeOrigin + performance.now(); }
+
+function colour(importance, important) {
+  const v = Math.min(Math.max(importance || 0, 0), 1);
+  const a = important ? 0.95 : 0.45;
+  return `rgba(${Math.round(255 * v)}, ${Math.round(255 * (1 - v))}, 0, ${a})`;
+}
+
+function ttcText(ttc) { return ttc === null ? "" : `, TTC ${ttc.toFixed(1)} s`; }
+
+function setStatus(kind, text) {
+  statusEl.className = kind;
+  statusEl.textContent = text;
+  nodataEl.classList.toggle("shown", kind !== "live");
+  if (kind !== "live") { nodataEl.textContent = "no data"; }
+}
+
+function drawScene(frame) {
+  const w = canvas.width, h = canvas.height;
+  const scale = (Math.min(w, h) / 2) / hud.viewRange;
+  // ego frame (x forward, y left) -> canvas (right, down), ego at the centre
+  const px = (x, y) => [w / 2 - y * scale, h / 2 - x * scale];
+  ctx.clearRect(0, 0, w, h);
+  ctx.strokeStyle = "#333";
+  for (let r = 10; r <= hud.viewRange; r += 10) {
+    ctx.beginPath(); ctx.arc(w / 2, h / 2, r * scale, 0, 2 * Math.PI); ctx.stroke();
+  }
+  if (frame.plan.length) {
+    ctx.strokeStyle = "#3a8cff"; ctx.lineWidth = 3; ctx.beginPath();
+    ctx.moveTo(...px(0, 0));
+    for (const [x, y] of frame.plan) { ctx.lineTo(...px(x, y)); }
+    ctx.stroke(); ctx.lineWidth = 1;
+  }
+  ctx.fillStyle = "#3a8cff";
+  ctx.fillRect(w / 2 - 0.9 * scale, h / 2 - 2.3 * scale, 1.8 * scale, 4.6 * scale);
+  for (const o of frame.objects) {
+    const [cx, cy] = px(o.x, o.y);
+    ctx.save(); ctx.translate(cx, cy); ctx.rotate(-o.yaw);
+    ctx.fillStyle = colour(o.importance, o.important);
+    const l = Math.max(o.length, 0.4) * scale, wd = Math.max(o.width, 0.4) * scale;
+    ctx.fillRect(-wd / 2, -l / 2, wd, l);
+    ctx.restore();
+  }
+  ctx.font = "13px sans-serif"; ctx.fillStyle = "#fff";
+  for (const o of frame.labelled) {
+    const [cx, cy] = px(o.x, o.y);
+    ctx.fillText(`${o.class_words}: ${o.cause_words}${ttcText(o.ttc)}`, cx + 8, cy - 8);
+  }
+}
+
+function drawSide(frame) {
+  topEl.replaceChildren(...frame.labelled.map((o) => {
+    const li = document.createElement("li");
+    li.dataset.id = o.id;
+    li.dataset.cause = o.cause_name;
+    li.textContent = `${o.class_words} ${o.id} (${o.importance.toFixed(2)}): ` +
+      `${o.cause_words}${ttcText(o.ttc)}`;
+    return li;
+  }));
+  const a = frame.alert;
+  const level = a ? a.level : 0;
+  bannerEl.className = `level-${level}`;
+  bannerEl.dataset.level = String(level);
+  bannerEl.textContent = a && level > 0 ? a.text : "";
+  metaEl.textContent = `tick ${frame.seq} · ${frame.objects.length} objects · ` +
+    `${frame.frame_id}`;
+}
+
+function draw() {
+  scheduled = false;
+  const frame = pending;
+  pending = null;
+  if (!frame) { return; }
+  drawScene(frame);
+  drawSide(frame);
+  hud.frames += 1;
+  hud.latencies.push(nowMs() - frame.stamp_ms);
+  if (hud.latencies.length > 20000) { hud.latencies.shift(); }
+}
+
+function onTick(frame) {
+  hud.received += 1;
+  hud.last = frame;
+  hud.lastAt = nowMs();
+  hud.serverStale = false;
+  if (pending) { hud.superseded += 1; }  // only the newest is drawn at the next frame
+  pending = frame;
+  setStatus("live", "live");
+  if (!scheduled) { scheduled = true; requestAnimationFrame(draw); }
+}
+
+function onMessage(event) {
+  const msg = JSON.parse(event.data);
+  if (msg.type === "hello") {
+    hud.staleTimeout = msg.stale_timeout; hud.viewRange = msg.view_range;
+    hud.maxLabels = msg.max_labels;
+  } else if (msg.type === "tick") {
+    onTick(msg);
+  } else if (msg.type === "alert" && hud.last) {
+    hud.last.alert = msg.alert;
+    drawSide(hud.last);
+  } else if (msg.type === "plan" && hud.last) {
+    hud.last.plan = msg.plan;
+    drawScene(hud.last);
+  } else if (msg.type === "stale") {
+    hud.serverStale = true;
+    setStatus("nodata", "no data");
+  }
+}
+
+function connect() {
+  const ws = new WebSocket(`ws://${location.host}/ws`);
+  ws.onopen = () => { hud.connects += 1; };
+  ws.onmessage = onMessage;
+  ws.onclose = () => {
+    setStatus("connecting", "no data (reconnecting)");
+    setTimeout(connect, 500);
+  };
+  ws.onerror = () => ws.close();
+}
+
+// The stream is stale when no tick came for stale_timeout, whatever the server says.
+setInterval(() => {
+  const silent = (nowMs() - hud.lastAt) / 1000 > hud.staleTimeout;
+  if (statusEl.className === "live" && (silent || hud.serverStale)) {
+    setStatus("nodata", "no data");
+  }
+}, 100);
+
+setStatus("connecting", "no data (connecting)");
+connect();
