@@ -73,20 +73,15 @@ class HudServer:
     def clients(self) -> int:
         return len(self._clients)
 
+    async def _serve(self, host: str, port: int) -> Server:
+        return await serve(self._handler, host, port, process_request=self._http,
+                           compression=None, max_size=2**16)  # fmt: skip
+
     def _run(self, host: str, port: int) -> None:
         asyncio.set_event_loop(self._loop)
         try:
-            self._server = self._loop.run_until_complete(
-                serve(
-                    self._handler,
-                    host,
-                    port,
-                    process_request=self._http,
-                    compression=None,
-                    max_size=2**16,
-                )
-            )
-        except OSError as err:
+            self._server = self._loop.run_until_complete(self._serve(host, port))
+        except Exception as err:  # reported by the constructor, in the caller's thread
             self._error = err
             self._ready.set()
             return
