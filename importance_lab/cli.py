@@ -21,6 +21,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "record": ("record", "record topics from DDS into a rosbag2 bag"),
     "bench": ("bench", "measure estimator tick latency and throughput"),
     "hoist": ("hoist", "convert the HOIST dataset into bags and labels"),
+    "alerts": ("alerts", "count alert-level changes (flicker) of the alert logic on bags"),
+    "hud-bench": ("hud_bench", "measure HUD latency, estimator publish to drawn in Chromium"),
 }
 
 
