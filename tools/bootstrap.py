@@ -11,6 +11,10 @@ call it first. Steps, each redone only when its inputs changed (hashes kept in t
 4. ``interfaces``: build the interface packages in ``interfaces/`` with CMake and install
    them into the venv, skipping a re-declared package whose real one is installed there.
 5. ``package``: install ``importance_node`` in editable mode.
+6. ``browser``: make sure a Chromium is installed for the HUD's browser tests and bench
+   (Debian's ``chromium``, driven by Playwright; never ``playwright install``): as root
+   with apt, ``apt-get update && apt-get install -y chromium``; otherwise stop and name
+   what to install. ``IMPORTANCE_CHROMIUM`` may point at another Chromium binary.
 
 A failing step stops with its name and what to do, never with a bare traceback.
 """
@@ -194,11 +198,50 @@ def step_package() -> None:
     )
 
 
+BROWSER_NAMES = ("chromium", "chromium-browser")
+BROWSER_REMEDY = (
+    "install Chromium as root: `apt-get update && apt-get install -y chromium` (Debian; "
+    "Ubuntu: the chromium snap or package), or set IMPORTANCE_CHROMIUM to a Chromium binary"
+)
+
+
+def find_chromium() -> str | None:
+    """The Chromium the HUD tests will use: ``$IMPORTANCE_CHROMIUM`` or one on PATH."""
+    override = os.environ.get("IMPORTANCE_CHROMIUM")
+    if override:
+        return override if os.access(override, os.X_OK) else None
+    return next((p for p in map(shutil.which, BROWSER_NAMES) if p), None)
+
+
+def step_browser() -> None:
+    if find_chromium() is not None:
+        return
+    if os.environ.get("IMPORTANCE_CHROMIUM"):
+        raise SetupError("browser", f"IMPORTANCE_CHROMIUM={os.environ['IMPORTANCE_CHROMIUM']}"
+                         " is not an executable file", BROWSER_REMEDY)  # fmt: skip
+    if os.geteuid() != 0 or shutil.which("apt-get") is None:
+        raise SetupError(
+            "browser",
+            "no Chromium found (the HUD's browser tests and `importance hud-bench` need one), "
+            "and this user cannot install it (not root, or no apt-get)",
+            BROWSER_REMEDY,
+        )
+    _log("installing Chromium with apt-get (the HUD's browser tests)")
+    os.environ.setdefault("DEBIAN_FRONTEND", "noninteractive")  # apt never prompts
+    for cmd in (["apt-get", "update"], ["apt-get", "install", "-y", "chromium"]):
+        _run("browser", cmd, BROWSER_REMEDY)
+    if find_chromium() is None:
+        raise SetupError("browser", "apt-get installed chromium but it is not on PATH",
+                         BROWSER_REMEDY)  # fmt: skip
+
+
 STEPS: list[tuple[str, Callable[[], None], Callable[[], str]]] = [
     ("packages", step_packages, lambda: _digest(_files("requirements/*.txt"))),
     ("cmake-fix", step_cmake_fix, lambda: _digest(_files("tools/fix_ros_wheel_cmake.py"))),
     ("interfaces", step_interfaces, lambda: _digest(_files("interfaces/**/*"))),
     ("package", step_package, lambda: _digest(_files("setup.py", "setup.cfg", "package.xml"))),
+    # Last: a browser (un)installed redoes only this step.
+    ("browser", step_browser, lambda: find_chromium() or "missing"),
 ]
 
 

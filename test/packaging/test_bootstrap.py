@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
+
+import pytest
 
 
 def _bootstrap(repo_root: Path, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
@@ -51,3 +55,43 @@ def test_unreachable_registry_is_named_with_a_remedy(repo_root: Path, tmp_path: 
     assert run.returncode == 1
     assert "setup failed at step 'packages'" in run.stderr
     assert "registry" in run.stderr and "Traceback" not in run.stderr.split("what to do")[-1]
+
+
+def _bootstrap_module(repo_root: Path) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(
+        "bootstrap", repo_root / "tools" / "bootstrap.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_browser_step_finds_the_installed_chromium(repo_root: Path) -> None:
+    bootstrap = _bootstrap_module(repo_root)
+    found = bootstrap.find_chromium()
+    assert found is not None, "tools/bootstrap.py should have installed chromium"
+    bootstrap.step_browser()  # nothing to do
+
+
+def test_missing_browser_without_root_names_what_to_install(
+    repo_root: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    bootstrap = _bootstrap_module(repo_root)
+    monkeypatch.delenv("IMPORTANCE_CHROMIUM", raising=False)
+    monkeypatch.setattr(bootstrap.shutil, "which", lambda name: None)
+    monkeypatch.setattr(bootstrap.os, "geteuid", lambda: 1000)
+    with pytest.raises(bootstrap.SetupError) as err:
+        bootstrap.step_browser()
+    text = str(err.value)
+    assert "setup failed at step 'browser'" in text
+    assert "apt-get install -y chromium" in text and "IMPORTANCE_CHROMIUM" in text
+
+
+def test_browser_override_must_be_executable(
+    repo_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    bootstrap = _bootstrap_module(repo_root)
+    monkeypatch.setenv("IMPORTANCE_CHROMIUM", str(tmp_path / "nope"))
+    with pytest.raises(bootstrap.SetupError, match="is not an executable file"):
+        bootstrap.step_browser()
