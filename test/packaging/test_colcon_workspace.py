@@ -70,12 +70,13 @@ def test_colcon_builds_every_package(workspace: Path) -> None:
         "vision_msgs",
     ]
     lib = workspace / "install" / "importance_node" / "lib" / "importance_node"
-    assert (lib / "estimator").is_file()
-    assert (lib / "importance").is_file()
+    for executable in ("estimator", "alert", "hud", "importance"):
+        assert (lib / executable).is_file(), executable
     share = workspace / "install" / "importance_node" / "share" / "importance_node"
     assert (share / "package.xml").is_file()
     assert list((share / "launch").glob("*.launch.py")), "launch files are not installed"
-    assert list((share / "config").glob("*.yaml")), "config files are not installed"
+    configs = {p.name for p in (share / "config").glob("*.yaml")}
+    assert {"estimator.yaml", "alert.yaml", "hud.yaml"} <= configs, configs
     index = workspace / "install" / "importance_node" / "share" / "ament_index"
     assert (index / "resource_index" / "packages" / "importance_node").is_file()
 
@@ -108,3 +109,25 @@ def test_installed_messages_import_without_the_project_venv_on_path(workspace: P
     run = _bash(script, workspace, _sourced_env(workspace), timeout=60)
     assert run.returncode == 0, run.stderr[-3000:]
     assert str((workspace / "install").resolve()) in str(Path(run.stdout.strip()).resolve())
+
+
+def test_installed_consumers_run_from_sourced_workspace(workspace: Path) -> None:
+    """``alert`` and ``hud`` start from the install (``--help``), and the HUD page ships in
+    the installed package (no CDN, nothing fetched at run time)."""
+    lib = "install/importance_node/lib/importance_node"
+    script = (
+        f"source install/setup.bash && {lib}/alert --help && echo ==== && {lib}/hud --help"
+        f" && echo ==== && {VENV_BIN}/python -c 'from importance_node.consumers.hud_server"
+        " import static_files; import importance_node;"
+        " print(sorted(static_files()), importance_node.__file__)'"
+    )
+    run = _bash(script, workspace, _sourced_env(workspace), timeout=120)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    alert, hud, files = run.stdout.split("====")
+    assert "usage: alert" in alert and "/importance_alert/alert" in alert
+    assert "usage: hud" in hud and "127.0.0.1:8765" in hud
+    assert "'/hud.js'" in files and "'/'" in files
+    module_file = Path(files.split()[-1]).resolve()
+    assert (workspace / "install").resolve() in module_file.parents or (
+        workspace / "build"
+    ).resolve() in module_file.parents, module_file
