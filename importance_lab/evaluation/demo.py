@@ -11,6 +11,11 @@
 4. the tables are printed and written with the pictures into ``--out``, whose path is
    printed last.
 
+Beside the estimator, the ``alert`` and ``hud`` nodes run for the whole live part and a
+headless Chromium shows the HUD page; a screenshot of it is saved as ``--out``/hud.png
+(:mod:`importance_lab.hud.shot`; ``--no-hud`` leaves it out). ``docs/images/hud.png`` in
+the README is a copy of one.
+
 Exit status 0 when every scene went through and published == offline; 1 otherwise.
 """
 
@@ -37,6 +42,7 @@ from importance_lab.evaluation.replay import ReplaySettings
 from importance_lab.evaluation.runner import find_bags, load_scene_labels
 from importance_lab.evaluation.tables import EVERYTHING, FULL, INVERSE_DISTANCE, LIVE, Table
 from importance_lab.evaluation.variants import VARIANTS
+from importance_lab.hud.shot import HudShot
 from importance_node.parameters import estimator_config
 
 DEFAULT_PARAMS = (Path("config/estimator.yaml"), Path("config/calibration.yaml"))
@@ -56,14 +62,19 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--jobs", "-j", type=int, default=os.cpu_count() or 1,
                    help="worker processes for the offline replay")  # fmt: skip
     p.add_argument("--no-ablations", action="store_true", help="skip the ablation replays")
+    p.add_argument("--no-hud", action="store_true",
+                   help="no alert/hud nodes and no HUD screenshot")  # fmt: skip
     return p.parse_args(argv)
 
 
 def live_runs(bags: list[Path], out: Path, params: list[Path], settings: ReplaySettings,
-              rate: float) -> list[str]:  # fmt: skip
-    """Every scene through the node; returns failures by scene and error name."""
+              rate: float, consumers: int = 0) -> list[str]:  # fmt: skip
+    """Every scene through the node; returns failures by scene and error name.
+
+    :param consumers: other subscribers of the node's results (the alert and hud nodes).
+    """
     failures: list[str] = []
-    monitor = Monitor()
+    monitor = Monitor(other_subscribers=consumers)
     try:
         for i, bag in enumerate(bags, 1):
             try:
@@ -119,7 +130,15 @@ def main(argv: list[str] | None = None) -> int:
     bags = find_bags([args.bags])
     print(f"demo: {len(bags)} scenes from {args.bags}, params {[str(p) for p in params]}, "
           f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}", file=sys.stderr)  # fmt: skip
-    live_failures = live_runs(bags, out, params, settings, args.rate)
+    shot = None if args.no_hud else HudShot(out, out / "logs" / "hud", args.rate)
+    try:
+        live_failures = live_runs(bags, out, params, settings, args.rate,
+                                  0 if shot is None else shot.CONSUMERS)  # fmt: skip
+    finally:
+        hud_note = shot.finish() if shot is not None else "HUD: left out (--no-hud)"
+    print(hud_note, file=sys.stderr)
+    if shot is not None and shot.failed:
+        live_failures.append(hud_note)
     live_s = time.perf_counter() - start
     published = evaluate_published(bags, out / "recordings")
     variants = (FULL,) if args.no_ablations else VARIANTS
@@ -134,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
         f"published != offline replay for {len(diffs)} objects")  # fmt: skip
     seconds = time.perf_counter() - start
     header = (f"make demo: {len(bags)} scenes, live DDS part {live_s:.0f} s, total {seconds:.0f} s"
-              f"\n{check}\nparams: {' '.join(map(str, params)) or 'defaults'}")  # fmt: skip
+              f"\n{check}\nparams: {' '.join(map(str, params)) or 'defaults'}"
+              f"\n{hud_note}")  # fmt: skip
     report = write_report(offline, out, bags, header)
     print(f"{check}\ndemo wall time {seconds:.0f} s (live DDS part {live_s:.0f} s)")
     print(f"report: {report}")

@@ -47,7 +47,10 @@ class LiveScene:
 class Monitor:
     """An rclpy node in this process that watches the graph and the node's results."""
 
-    def __init__(self, result_topic: str = RESULT_TOPIC) -> None:
+    def __init__(self, result_topic: str = RESULT_TOPIC, other_subscribers: int = 0) -> None:
+        """:param other_subscribers: subscribers of the results besides this monitor and
+        the recorder (e.g. the alert and hud nodes), so readiness still waits for the
+        recorder."""
         import rclpy
         from importance_msgs.msg import ObjectImportanceArray
         from rclpy.context import Context
@@ -64,6 +67,7 @@ class Monitor:
         self.node.create_subscription(ObjectImportanceArray, result_topic, self._on_result,
                                       qos.PROBE)  # fmt: skip
         self.result_topic = result_topic
+        self.other_subscribers = other_subscribers
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._executor.spin, daemon=True)
@@ -85,7 +89,8 @@ class Monitor:
     def ready(self, lidar_topic: str) -> bool:
         """The node listens to the LiDAR and the recorder (besides us) to the results."""
         node_ready = self.node.count_subscribers(lidar_topic) >= 1
-        return bool(node_ready and self.node.count_subscribers(self.result_topic) >= 2)
+        expected = 2 + self.other_subscribers
+        return bool(node_ready and self.node.count_subscribers(self.result_topic) >= expected)
 
     def close(self) -> None:
         self._executor.shutdown()

@@ -41,8 +41,12 @@ class HudLatency:
     rate_hz: float
     objects_mean: float
     scenes: list[str]
-
     warmup: int = 0
+    # p50 / p99 [ms] from the publish to: the hud node's callback, the page's onmessage
+    node_p50_ms: float = float("nan")
+    node_p99_ms: float = float("nan")
+    page_p50_ms: float = float("nan")
+    page_p99_ms: float = float("nan")
 
     def summary(self) -> str:
         return (
@@ -51,7 +55,10 @@ class HudLatency:
             f"{self.superseded} superseded, {self.objects_mean:.1f} objects/tick, scenes "
             f"{', '.join(self.scenes)}):\n"
             f"  p50 {self.p50_ms:.1f} ms  p95 {self.p95_ms:.1f} ms  p99 {self.p99_ms:.1f} ms"
-            f"  max {self.max_ms:.1f} ms"
+            f"  max {self.max_ms:.1f} ms\n"
+            f"  stages (p50 / p99): publish -> hud node {self.node_p50_ms:.1f} / "
+            f"{self.node_p99_ms:.1f} ms, -> page received {self.page_p50_ms:.1f} / "
+            f"{self.page_p99_ms:.1f} ms"
         )
 
 
@@ -127,16 +134,19 @@ def run_bench(bags: list[Path], params: list[Path], ticks: int, rate_hz: float,
             while not publisher.matched() and time.monotonic() < deadline:
                 time.sleep(0.05)
             _drive(page, publisher, messages, warmup, rate_hz)
-            page.evaluate("() => { window.hud.latencies = []; window.hud.received = 0;"
-                          " window.hud.superseded = 0; }")  # fmt: skip
+            page.evaluate("() => { window.hud.latencies = []; window.hud.stages = [];"
+                          " window.hud.received = 0; window.hud.superseded = 0; }")  # fmt: skip
             _drive(page, publisher, messages[warmup:] + messages[:warmup], ticks, rate_hz)
             stats = page.evaluate("() => ({latencies: window.hud.latencies, "
+                                  "stages: window.hud.stages, "
                                   "received: window.hud.received, "
                                   "superseded: window.hud.superseded})")  # fmt: skip
     finally:
         publisher.close()
         stack.close()
     lat = [float(v) for v in stats["latencies"]]
+    node = [float(v[0]) for v in stats["stages"]]
+    page_ms = [float(v[1]) for v in stats["stages"]]
     objects = [len(m.objects) for m, _ in messages]
     return HudLatency(
         published=ticks, received=int(stats["received"]), drawn=len(lat),
@@ -144,6 +154,8 @@ def run_bench(bags: list[Path], params: list[Path], ticks: int, rate_hz: float,
         p95_ms=_percentile(lat, 95), p99_ms=_percentile(lat, 99),
         max_ms=max(lat, default=float("nan")), rate_hz=rate_hz,
         objects_mean=sum(objects) / len(objects), scenes=[b.name for b in bags], warmup=warmup,
+        node_p50_ms=_percentile(node, 50), node_p99_ms=_percentile(node, 99),
+        page_p50_ms=_percentile(page_ms, 50), page_p99_ms=_percentile(page_ms, 99),
     )  # fmt: skip
 
 

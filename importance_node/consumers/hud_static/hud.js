@@ -3,11 +3,12 @@
 // importance, the important ones labelled with cause and time to conflict, the ego plan,
 // the alert as a banner. Reconnects by itself; "no data" when the stream is stale.
 // Timing: window.hud.latencies holds, per drawn tick, drawn time - header stamp [ms]
-// (both on this machine's clock; the hud bench publishes with stamp = publish time).
+// (both on this machine's clock; the hud bench publishes with stamp = publish time), and
+// window.hud.stages the same tick's [hud node received, page received] - stamp [ms].
 "use strict";
 
 const hud = {
-  latencies: [], frames: 0, received: 0, superseded: 0, connects: 0,
+  latencies: [], stages: [], frames: 0, received: 0, superseded: 0, connects: 0,
   staleTimeout: 0.5, viewRange: 40, maxLabels: 5, last: null, lastAt: 0, serverStale: true,
 };
 window.hud = hud;
@@ -65,10 +66,22 @@ function drawScene(frame) {
     ctx.fillRect(-wd / 2, -l / 2, wd, l);
     ctx.restore();
   }
-  ctx.font = "13px sans-serif"; ctx.fillStyle = "#fff";
+  ctx.font = "13px sans-serif";
   for (const o of frame.labelled) {
-    const [cx, cy] = px(o.x, o.y);
-    ctx.fillText(`${o.class_words}: ${o.cause_words}${ttcText(o.ttc)}`, cx + 8, cy - 8);
+    // Labelled objects beyond the view are pinned to its edge, with their distance.
+    const r = Math.hypot(o.x, o.y);
+    const k = r > hud.viewRange * 0.95 ? hud.viewRange * 0.95 / r : 1;
+    const [cx, cy] = px(o.x * k, o.y * k);
+    let text = `${o.class_words} ${o.id}: ${o.cause_words}${ttcText(o.ttc)}`;
+    if (k < 1) {
+      text += ` (${r.toFixed(0)} m)`;
+      ctx.fillStyle = colour(o.importance, true);
+      ctx.beginPath(); ctx.arc(cx, cy, 6, 0, 2 * Math.PI); ctx.fill();
+    }
+    ctx.fillStyle = "#fff";
+    const width = ctx.measureText(text).width;
+    const tx = cx + 8 + width > w ? cx - 8 - width : cx + 8;
+    ctx.fillText(text, Math.max(tx, 2), Math.min(Math.max(cy - 8, 14), h - 4));
   }
 }
 
@@ -99,11 +112,13 @@ function draw() {
   drawSide(frame);
   hud.frames += 1;
   hud.latencies.push(nowMs() - frame.stamp_ms);
-  if (hud.latencies.length > 20000) { hud.latencies.shift(); }
+  hud.stages.push([frame.received_ms - frame.stamp_ms, frame.page_ms - frame.stamp_ms]);
+  if (hud.latencies.length > 20000) { hud.latencies.shift(); hud.stages.shift(); }
 }
 
 function onTick(frame) {
   hud.received += 1;
+  frame.page_ms = nowMs();
   hud.last = frame;
   hud.lastAt = nowMs();
   hud.serverStale = false;
