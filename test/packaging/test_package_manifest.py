@@ -8,7 +8,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from pathlib import Path
 
-PURE_LAYERS = ("core", "planner", "scoring", "estimator.py", "reference.py")
+PURE_LAYERS = ("core", "planner", "scoring", "estimator.py", "reference.py", "consumers")
 # Python modules that belong to a ROS package of a different name.
 ROS_MODULES = {"rclpy": "rclpy", "rosgraph_msgs": "rosgraph_msgs"}
 
