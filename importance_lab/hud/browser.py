@@ -26,6 +26,10 @@ FLAGS = (
     "--disable-background-networking",
     "--disable-component-update",
     "--disable-sync",
+    # A driver display is always in front: no background throttling of timers and frames.
+    "--disable-background-timer-throttling",
+    "--disable-renderer-backgrounding",
+    "--disable-backgrounding-occluded-windows",
 )
 INSTALL_HINT = (
     "install Debian's Chromium (as root: apt-get update && apt-get install -y chromium) "

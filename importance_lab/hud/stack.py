@@ -18,6 +18,7 @@ from typing import IO
 from importance_lab.evaluation.live import LiveRunError, _start, _stop
 
 ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
 CONFIG = ROOT / "config"
 READY_TIMEOUT_S = 30.0
 
@@ -32,7 +33,11 @@ class Stack:
         self._handles: list[IO[bytes]] = []
 
     def start(self, name: str, module: str, args: list[str]) -> subprocess.Popen[bytes]:
-        proc, handle = _start([sys.executable, "-m", module, *args], self.logs / f"{name}.log")
+        """Run the console script ``name`` of this environment (what ``make env`` installs:
+        ``estimator``, ``alert``, ``hud``), else ``python -m module``."""
+        exe = BIN / name
+        cmd = [str(exe)] if exe.is_file() else [sys.executable, "-m", module]
+        proc, handle = _start([*cmd, *args], self.logs / f"{name}.log")
         self.procs[name] = proc
         self._handles.append(handle)
         return proc
