@@ -13,6 +13,7 @@ import math
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -56,13 +57,22 @@ class Listener:
         self.node = rclpy.create_node("hud_test_listener", context=self.context)
         self.results: list[ObjectImportanceArray] = []
         self.alerts: list[ImportanceAlert] = []
-        self.node.create_subscription(ObjectImportanceArray, "/importance_estimator/objects",
-                                      self.results.append, qos.OUTPUT)  # fmt: skip
-        self.node.create_subscription(ImportanceAlert, "/importance_alert/alert",
-                                      self.alerts.append, qos.ALERT)  # fmt: skip
+        self.subscriptions = [
+            self.node.create_subscription(ObjectImportanceArray, "/importance_estimator/objects",
+                                          self.results.append, qos.OUTPUT),
+            self.node.create_subscription(ImportanceAlert, "/importance_alert/alert",
+                                          self.alerts.append, qos.ALERT),
+        ]  # fmt: skip
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         threading.Thread(target=self.executor.spin, daemon=True).start()
+
+    def wait_matched(self, timeout: float) -> None:
+        """Until the estimator and the alert node publish to us (their first tick counts)."""
+        deadline = time.monotonic() + timeout
+        while not all(sub.get_publisher_count() for sub in self.subscriptions):
+            assert time.monotonic() < deadline, "estimator or alert node never came up"
+            time.sleep(0.05)
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -107,6 +117,7 @@ def _run(stack: Stack, listener: Listener, repo_root: Path) -> None:
         page.goto(url)
         page.wait_for_function("window.hud.connects >= 1", timeout=10_000)
         assert "no data" in page.inner_text("#status")  # connected, but nothing published
+        listener.wait_matched(timeout=120)
         player = subprocess.Popen(
             [sys.executable, "-m", "importance_lab.cli", "play", str(repo_root / "bags" / BAG),
              "--rate", "0.5", "--topics", *TOPICS, "--wait-for-subscribers", "90"],
