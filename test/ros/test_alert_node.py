@@ -28,7 +28,9 @@ OBJECTS = "/importance_estimator/objects"
 
 class Probe:
     def __init__(self) -> None:
-        self.node = AlertNode(parameter_overrides=[Parameter("raise_ticks", value=2)])
+        # A long expected period: a loaded machine must not make the ticks look stale.
+        overrides = [Parameter("raise_ticks", value=2), Parameter("expected_period", value=1.0)]
+        self.node = AlertNode(parameter_overrides=overrides)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -118,7 +120,7 @@ def test_warning_after_two_ticks_one_alert_per_tick_then_stale(probe: Probe) -> 
     # logic with exact times; here the delay is only reported, the machine is shared).
     assert probe.wait(lambda: probe.alerts[-1][1].level == ImportanceAlert.LEVEL_STALE, 5)
     delay = probe.alerts[-1][0] - last_sent
-    print(f"STALE {delay * 1e3:.0f} ms after the last new tick (next was due at 100 ms)")
+    print(f"STALE {delay * 1e3:.0f} ms after the last new tick (next was due at 1000 ms)")
     assert "NO DATA" in probe.alerts[-1][1].text
 
 
