@@ -82,11 +82,16 @@ class BagRecorder:
         for topic in self.topics:
             if topic in self._connections or topic not in types:
                 continue
+            profiles = [i.qos_profile for i in self.node.get_publishers_info_by_topic(topic)]
+            # A topic seen only through its subscribers (a consumer started first) waits: the
+            # QoS must match its publishers, and a subscription made long before the
+            # publisher may still be unmatched when the first messages go out.
+            if not profiles:
+                continue
             msgtype = types[topic][0]
             if msgtype not in self._store.types:
                 self.node.get_logger().error(f"{topic}: type {msgtype} unknown to the type store")
                 continue
-            profiles = [i.qos_profile for i in self.node.get_publishers_info_by_topic(topic)]
             qos = subscription_qos(profiles)
             with self._lock:
                 self._connections[topic] = self._writer.add_connection(

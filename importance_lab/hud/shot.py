@@ -53,7 +53,7 @@ class HudShot:
                         page.screenshot(path=str(self.path))
                         self.note = f"HUD screenshot (alert with labelled objects): {self.path}"
                         return
-                    page.wait_for_timeout(50)
+                    page.wait_for_timeout(150)  # light on the CPU; ticks come every 0.1 s / rate
                 page.screenshot(path=str(self.path))
                 self.note = f"HUD screenshot (no CAUTION/WARNING view came up): {self.path}"
         except Exception as exc:  # reported by finish(); the demo's scoring goes on

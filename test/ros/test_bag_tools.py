@@ -105,3 +105,31 @@ def test_play_refuses_topics_not_in_the_bag(
     write_bag(bag, scene_messages(1))
     assert cli(["play", str(bag), "--topics", "/carla/ego_vehicle/lidar", "/nope"]) == 2
     assert "topics not in the bag: ['/nope']" in capsys.readouterr().err
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(30)
+def test_recorder_waits_for_a_publisher_when_only_subscribers_exist(tmp_path: Path) -> None:
+    """A consumer subscribed first (e.g. the alert node) must not make the recorder
+    subscribe before the publisher exists: it would guess the QoS (missing a latch)."""
+    rclpy.init()
+    try:
+        consumer, talker, node = (rclpy.create_node(n) for n in ("consumer", "talker", "rec"))
+        consumer.create_subscription(ObjectImportanceArray, "/late", lambda _: None, qos.OUTPUT)
+        recorder = BagRecorder(node, tmp_path / "rec", ["/late"])
+        end = time.monotonic() + 10
+        while "/late" not in dict(node.get_topic_names_and_types()) and time.monotonic() < end:
+            time.sleep(0.05)
+        assert recorder.discover() == ["/late"]  # visible, but no publisher yet
+        talker.create_publisher(ObjectImportanceArray, "/late", qos.ALERT)  # latched
+        while recorder.discover() and time.monotonic() < end:
+            time.sleep(0.05)
+        assert recorder.discover() == []
+        recorder.close()
+        for n in (consumer, talker, node):
+            n.destroy_node()
+    finally:
+        try_shutdown()
+    with Reader(tmp_path / "rec") as reader:
+        offers = getattr(reader.connections[0].ext, "offered_qos_profiles", [])
+    assert offers[0].durability == QosDurability.TRANSIENT_LOCAL
