@@ -32,6 +32,7 @@
   <!-- torch, rosbags (and, for the tests, mcap) have no rosdep key in
        ros/rosdistro rosdep/python.yaml (python3-pytorch-pip is only an end-of-life
        migration alias): they are installed by pip from requirements/ (README). -->
+  <exec_depend>python3-websockets</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -17,6 +18,7 @@ from importance_node.parameters import (
     CALIBRATION_PARAMETER,
     ESTIMATOR_PREFIX,
     NODE_PARAMETERS,
+    Spec,
     all_defaults,
     load_calibration,
 )
@@ -36,6 +38,15 @@ def _descriptor(name: str, value: Any, description: str, read_only: bool) -> Any
             else ParameterType.PARAMETER_STRING_ARRAY
         )
     return ParameterDescriptor(name=name, type=kind, description=description, read_only=read_only)
+
+
+def declare_specs(node: Any, specs: Mapping[str, Spec]) -> dict[str, Any]:
+    """Declare each :class:`Spec` on ``node``; returns name -> current value."""
+    for name, spec in specs.items():
+        node.declare_parameter(
+            name, spec.default, _descriptor(name, spec.default, spec.description, spec.read_only)
+        )
+    return {name: node.get_parameter(name).value for name in specs}
 
 
 def estimator_descriptor(name: str, value: Any, info: ParamInfo) -> Any:
@@ -62,10 +73,7 @@ def declare_all(node: Any) -> dict[str, Any]:
 
     :raises ValueError: when the calibration file is bad.
     """
-    for name, spec in NODE_PARAMETERS.items():
-        node.declare_parameter(
-            name, spec.default, _descriptor(name, spec.default, spec.description, spec.read_only)
-        )
+    declare_specs(node, NODE_PARAMETERS)
     calibration = load_calibration(
         node.get_parameter(CALIBRATION_PARAMETER).value, node.get_fully_qualified_name()
     )
