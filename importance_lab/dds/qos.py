@@ -1,7 +1,8 @@
 """QoS of the lab's own probes and talkers (the node's offers are in ``importance_node.ros.qos``).
 
 A probe must see every message the node or the player sends: RELIABLE subscriptions to the
-node's RELIABLE outputs, deep enough to hold a burst; the sensor-data profile for the
+node's RELIABLE outputs, deep enough to hold a burst (and the same for a talker standing in
+for the node, as the HUD bench does); the sensor-data profile for the
 LiDAR, as every driver offers it.
 """
 

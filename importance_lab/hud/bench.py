@@ -94,14 +94,14 @@ class _Publisher:
         from nav_msgs.msg import Path as PathMsg
         from rclpy.context import Context
 
-        from importance_node.ros import qos
+        from importance_lab.dds import qos
 
         self._rclpy = rclpy
         self.context = Context()
         rclpy.init(context=self.context)
         self.node: Any = rclpy.create_node("importance_estimator", context=self.context)
-        self.objects = self.node.create_publisher(ObjectImportanceArray, "~/objects", qos.OUTPUT)
-        self.plan = self.node.create_publisher(PathMsg, "~/ego_plan", qos.OUTPUT)
+        self.objects = self.node.create_publisher(ObjectImportanceArray, "~/objects", qos.PROBE)
+        self.plan = self.node.create_publisher(PathMsg, "~/ego_plan", qos.PROBE)
 
     def matched(self) -> bool:
         return bool(self.objects.get_subscription_count() and self.plan.get_subscription_count())
