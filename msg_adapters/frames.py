@@ -113,7 +113,16 @@ class RigidTransform:
     def apply(self, points: npt.ArrayLike) -> FloatArray:
         """Transform (N, 3) points; returns float64 (N, 3)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        result: FloatArray = pts @ self.rotation.T + self.translation
+        if np.array_equal(self.rotation, np.eye(3)):
+            # Exactly ``pts @ I + t``, without a (N, 3) x (3, 3) matmul: for a LiDAR cloud
+            # that product took tens of ms (a BLAS call per cloud on a busy machine).
+            shifted: FloatArray = pts + self.translation
+            return shifted
+        r, t = self.rotation, self.translation
+        x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
+        result: FloatArray = np.empty_like(pts)
+        for row in range(3):  # three vector sums per axis instead of the matmul, as above
+            result[:, row] = r[row, 0] * x + r[row, 1] * y + r[row, 2] * z + t[row]
         return result
 
     def is_identity(self) -> bool:

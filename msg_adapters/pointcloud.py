@@ -120,17 +120,49 @@ def points_from_pointcloud2(msg: Any, *, intensity: bool = True) -> npt.NDArray[
     :param intensity: also return the ``intensity`` column when the cloud has one.
     :return: (N, 4) float32 ``x, y, z, intensity`` [m, m, m, sensor units] when the cloud has
         an intensity field and ``intensity`` is set, else (N, 3) ``x, y, z`` [m]; organized
-        clouds are flattened row by row; points with a non-finite value are dropped.
+        clouds are flattened row by row; points with a non-finite value are dropped
+        (:func:`read_points` also says how many).
     :raises CloudFormatError: see :func:`cloud_view`.
     """
+    return read_points(msg, intensity=intensity)[0]
+
+
+def read_points(msg: Any, *, intensity: bool = True) -> tuple[npt.NDArray[np.float32], int]:
+    """:func:`points_from_pointcloud2` and the number of points dropped as non-finite."""
     names = (*XYZ, "intensity") if intensity and has_intensity(msg) else XYZ
     view = cloud_view(msg, names)
-    points = np.empty((view.size, len(names)), dtype=np.float32)
-    for column, name in enumerate(names):
-        # One vectorised (strided) copy per field; the cast handles float64 and endianness.
-        points[:, column] = view[name].reshape(-1)
+    points = _packed_float32(msg, view, names)
+    if points is None:
+        points = np.empty((view.size, len(names)), dtype=np.float32)
+        for column, name in enumerate(names):
+            # One vectorised (strided) copy per field; the cast handles float64 and endianness.
+            points[:, column] = view[name].reshape(-1)
     keep = np.isfinite(points).all(axis=1)
-    return points if keep.all() else points[keep]
+    if keep.all():
+        return points, 0
+    return points[keep], int(keep.size - np.count_nonzero(keep))
+
+
+def _packed_float32(
+    msg: Any, view: npt.NDArray[np.void], names: tuple[str, ...]
+) -> npt.NDArray[np.float32] | None:
+    """The columns in one gather when every field is native float32 at a 4-byte offset of
+    rows without padding (the common driver layout); None for any other layout."""
+    dtype = view.dtype
+    step = dtype.itemsize
+    if view.size == 0 or step % 4 or view.strides != (view.shape[1] * step, step):
+        return None
+    columns = []
+    for name in names:
+        field_type, offset = dtype.fields[name][:2]  # type: ignore[index]
+        if field_type != np.dtype("<f4") or offset % 4:
+            return None
+        columns.append(offset // 4)
+    buffer = view.base if isinstance(view.base, np.ndarray) else None
+    if buffer is None or buffer.dtype != np.uint8:
+        return None
+    floats = np.frombuffer(buffer, dtype="<f4", count=view.size * step // 4)
+    return floats.reshape(view.size, step // 4)[:, columns]
 
 
 def pointcloud2_from_points(points: npt.ArrayLike, frame_id: str, stamp_ns: int) -> PointCloud2:
