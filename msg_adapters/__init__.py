@@ -8,6 +8,7 @@ Outgoing messages are rclpy message classes (serialize them with
 ``rclpy.serialization.serialize_message`` to write bags).
 
 Modules, one per message family: :mod:`.time`, :mod:`.frames`, :mod:`.pointcloud`,
-:mod:`.odometry`, :mod:`.detections`, :mod:`.path`, :mod:`.importance`; :mod:`.sync` holds
-the nearest-stamp selection and :mod:`.tick` assembles a :class:`TickInput`.
+:mod:`.odometry`, :mod:`.detections`, :mod:`.path`, :mod:`.importance`; :mod:`.tick` converts
+one synchronised set of messages into a :class:`TickInput` (which messages belong together
+is decided by :mod:`importance_node.assembly`).
 """

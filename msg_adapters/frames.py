@@ -118,11 +118,7 @@ class RigidTransform:
             # that product took tens of ms (a BLAS call per cloud on a busy machine).
             shifted: FloatArray = pts + self.translation
             return shifted
-        r, t = self.rotation, self.translation
-        x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
-        result: FloatArray = np.empty_like(pts)
-        for row in range(3):  # three vector sums per axis instead of the matmul, as above
-            result[:, row] = r[row, 0] * x + r[row, 1] * y + r[row, 2] * z + t[row]
+        result: FloatArray = pts @ self.rotation.T + self.translation
         return result
 
     def is_identity(self) -> bool:

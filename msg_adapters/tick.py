@@ -17,7 +17,7 @@ from msg_adapters.detections import get_adapter
 from msg_adapters.frames import FrameGraph, RigidTransform, UnknownFrameError
 from msg_adapters.odometry import ego_state_from_odometry, world_to_ego
 from msg_adapters.path import polyline_from_path
-from msg_adapters.pointcloud import points_from_pointcloud2
+from msg_adapters.pointcloud import read_points
 from msg_adapters.time import header_ns
 
 
@@ -54,11 +54,13 @@ class PreparedTick:
     :param tick: the estimator input.
     :param ego_frame: frame id of the ego frame (the frame of every output).
     :param notes: objects or route data left out, with reasons.
+    :param nonfinite_points: LiDAR points dropped because a coordinate was NaN/Inf.
     """
 
     tick: TickInput
     ego_frame: str
     notes: tuple[str, ...] = ()
+    nonfinite_points: int = 0
 
 
 def frame_graph(odom: Any, config: TickConfig) -> FrameGraph:
@@ -77,12 +79,12 @@ def frame_graph(odom: Any, config: TickConfig) -> FrameGraph:
     )
 
 
-def _points(cloud: Any, graph: FrameGraph, config: TickConfig) -> np.ndarray:
-    points = points_from_pointcloud2(cloud, intensity=config.intensity)
+def _points(cloud: Any, graph: FrameGraph, config: TickConfig) -> tuple[np.ndarray, int]:
+    points, dropped = read_points(cloud, intensity=config.intensity)
     transform = graph.to_ego(cloud.header.frame_id)
     if not transform.is_identity() and len(points):
         points[:, :3] = transform.apply(points[:, :3])
-    return points
+    return points, dropped
 
 
 def _route(route: Any, graph: FrameGraph, notes: list[str]) -> np.ndarray | None:
@@ -115,7 +117,9 @@ def prepare_tick(
     """
     notes: list[str] = []
     graph = frame_graph(odom, config)
-    points = _points(cloud, graph, config)
+    points, dropped = _points(cloud, graph, config)
+    if dropped:
+        notes.append(f"{dropped} LiDAR points with NaN/Inf coordinates dropped")
     objects = Objects.empty()
     if objects_msg is None:
         notes.append("no objects message: tick has no objects")
@@ -131,7 +135,7 @@ def prepare_tick(
         route=None if route is None else _route(route, graph, notes),
         seed=config.seed,
     )
-    return PreparedTick(tick=tick, ego_frame=graph.ego_frame, notes=tuple(notes))
+    return PreparedTick(tick, graph.ego_frame, tuple(notes), dropped)
 
 
 def tick_input_from_messages(

@@ -1,15 +1,14 @@
 """Offline replay of a bag through the node's adapters and the estimator, without DDS.
 
 The bag is read with rosbags' ``AnyReader`` (its own message definitions, falling back to
-:func:`importance_lab.bag.typestore.typestore`). Ticks are rebuilt as the node builds them: one
-per LiDAR sweep in arrival order, the odometry and object list nearest in header stamp
-within the sync tolerance (:func:`msg_adapters.sync.select_nearest`), messages whose stamp
-is not newer than their topic's previous one dropped, the latest route received before the
-sweep, all turned into a ``TickInput`` by
-:func:`msg_adapters.tick.prepare_tick` and fed to ``ImportanceEstimator.step``. A sweep the
-node would drop (no odometry within tolerance, no objects within tolerance when
-``require_objects``, or input the adapters reject) is dropped
-here too and its reason kept in :attr:`Replay.notes`.
+:func:`importance_lab.bag.typestore.typestore`). Ticks are assembled exactly as the node
+assembles them: the bag's messages, in bag order, go into the node's
+:class:`importance_node.assembly.TickAssembler` (bag time standing in for the node's
+arrival clock), and every sweep it hands back becomes a ``TickInput``
+(:func:`importance_node.assembly.assemble`) fed to ``ImportanceEstimator.step``. A sweep
+the node would not tick (no odometry within tolerance, no objects within tolerance when
+``require_objects``, input the adapters reject, a stamp going backwards) is not ticked here
+either, and its reason is kept in :attr:`Replay.notes`.
 """
 
 from __future__ import annotations
@@ -25,12 +24,12 @@ from rosbags.highlevel import AnyReader
 from importance_lab.bag.typestore import typestore
 from importance_lab.evaluation.errors import BagReadError, MissingTopicError
 from importance_lab.evaluation.records import FrameOutputs, ObjectOutput, as_float32
+from importance_node.assembly import AssemblyRules, TickAssembler, assemble
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.types import ImportanceResult, InvalidInputError, TickInput
 from importance_node.estimator import ImportanceEstimator
 from importance_node.parameters import all_defaults, node_settings
-from msg_adapters.sync import select_nearest
-from msg_adapters.tick import TickConfig, prepare_tick
+from msg_adapters.tick import TickConfig
 from msg_adapters.time import header_ns
 
 
@@ -45,6 +44,7 @@ class ReplaySettings:
     sync_tolerance_ns: int
     require_objects: bool
     tick: TickConfig
+    rules: AssemblyRules = field(default_factory=AssemblyRules)
 
     @staticmethod
     def from_node(values: Mapping[str, Any] | None = None) -> ReplaySettings:
@@ -55,7 +55,7 @@ class ReplaySettings:
         s = node_settings(values if values is not None else all_defaults())
         return ReplaySettings(
             s.lidar_topic, s.odometry_topic, s.objects_topic, s.route_topic,
-            s.sync_tolerance_ns, s.require_objects, s.tick,
+            s.sync_tolerance_ns, s.require_objects, s.tick, AssemblyRules.of(s),
         )  # fmt: skip
 
 
@@ -67,12 +67,6 @@ class Replay:
     frames: dict[int, tuple[TickInput, ImportanceResult]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     ticks: int = 0
-
-
-@dataclass
-class _Stream:
-    stamps: list[int] = field(default_factory=list)
-    messages: list[Any] = field(default_factory=list)
 
 
 def frame_outputs(tick: TickInput, result: ImportanceResult) -> dict[str, ObjectOutput]:
@@ -91,7 +85,7 @@ def frame_outputs(tick: TickInput, result: ImportanceResult) -> dict[str, Object
 
 
 class _BagTicks:
-    """The bag's messages grouped the way the node consumes them."""
+    """The bag's messages, in bag order, as the node receives them."""
 
     def __init__(self, reader: AnyReader, settings: ReplaySettings, stop_ns: int) -> None:
         self.settings = settings
@@ -99,61 +93,58 @@ class _BagTicks:
         for needed in (settings.lidar_topic, settings.odometry_topic):
             if needed not in topics:
                 raise MissingTopicError(f"{reader.paths[0]}: no topic {needed} in the bag")
-        self.odometry, self.objects = _Stream(), _Stream()
-        self.clouds: list[tuple[int, Any]] = []  # (bag time, cloud)
-        self.routes: list[tuple[int, Any]] = []
-        self.dropped: list[str] = []
+        self.stop_ns = stop_ns
+        self.messages: list[tuple[str, int, Any]] = []
         wanted = {settings.lidar_topic, settings.odometry_topic, settings.objects_topic}
+        if settings.route_topic:
+            wanted.add(settings.route_topic)
         for conn, t_ns, raw in reader.messages():
             if conn.topic in wanted:
-                self._add(conn.topic, t_ns, reader.deserialize(raw, conn.msgtype), stop_ns)
-            elif settings.route_topic and conn.topic == settings.route_topic:
-                self.routes.append((t_ns, reader.deserialize(raw, conn.msgtype)))
+                self.messages.append((conn.topic, t_ns, reader.deserialize(raw, conn.msgtype)))
 
-    def _add(self, topic: str, t_ns: int, msg: Any, stop_ns: int) -> None:
-        """Keep a message as the node would: stamps must increase per topic (the node
-        rejects a stamp not newer than the newest it holds)."""
-        stamp = header_ns(msg)
-        if topic == self.settings.lidar_topic:
-            if self.clouds and stamp <= header_ns(self.clouds[-1][1]):
-                self.dropped.append(f"{topic} {stamp}: stamp not newer than the last sweep")
-            elif stamp <= stop_ns:
-                self.clouds.append((t_ns, msg))
+    def _feed(self, assembler: TickAssembler, topic: str, t_ns: int, msg: Any) -> None:
+        s, now = self.settings, t_ns / 1e9
+        if topic == s.lidar_topic:
+            # Sweeps after the last requested stamp are not needed (and not ticked).
+            if _stamp_or_none(msg) is None or header_ns(msg) <= self.stop_ns:
+                assembler.add_sweep(msg, now)
+        elif topic == s.odometry_topic:
+            assembler.add("odometry", msg, now)
+        elif topic == s.objects_topic:
+            assembler.add("objects", msg, now)
+        else:
+            assembler.set_route(msg, now)
+
+    def ticks(self, notes: list[str]) -> Iterator[tuple[bool, TickInput]]:
+        """``(reset first, tick)`` in the node's order; sweeps not ticked noted with why."""
+        assembler = TickAssembler(self.settings.rules, listener=lambda _, m: notes.append(m))
+        now = 0.0
+        for topic, t_ns, msg in self.messages:
+            self._feed(assembler, topic, t_ns, msg)
+            now = t_ns / 1e9
+            while (synced := assembler.take_ready(now)) is not None:
+                yield from self._tick(assembler, synced, notes)
+        while (synced := assembler.take_ready(now, force=True)) is not None:
+            yield from self._tick(assembler, synced, notes)
+
+    def _tick(self, assembler: TickAssembler, synced: Any,
+              notes: list[str]) -> Iterator[tuple[bool, TickInput]]:  # fmt: skip
+        reset, assembler.reset_reason = bool(assembler.reset_reason), ""
+        try:
+            prepared = assemble(synced, self.settings.tick)
+        except InvalidInputError as err:
+            assembler.skip(synced.sweep, str(err))
             return
-        stream = self.odometry if topic == self.settings.odometry_topic else self.objects
-        if stream.stamps and stamp <= stream.stamps[-1]:
-            self.dropped.append(f"{topic} {stamp}: stamp not newer than the last message")
-            return
-        stream.stamps.append(stamp)
-        stream.messages.append(msg)
+        assembler.ticked()
+        notes.extend(f"sweep {synced.sweep.stamp_ns}: {n}" for n in prepared.notes)
+        yield reset, prepared.tick
 
-    def _nearest(self, stream: _Stream, stamp_ns: int) -> Any | None:
-        index = select_nearest(stream.stamps, stamp_ns, self.settings.sync_tolerance_ns)
-        return None if index is None else stream.messages[index]
 
-    def ticks(self, notes: list[str]) -> Iterator[TickInput]:
-        """Tick inputs in arrival order; dropped sweeps noted with their reason."""
-        notes.extend(self.dropped)
-        for t_ns, cloud in self.clouds:
-            stamp = header_ns(cloud)
-            odom = self._nearest(self.odometry, stamp)
-            if odom is None:
-                notes.append(f"sweep {stamp}: no odometry within tolerance, dropped")
-                continue
-            objects = self._nearest(self.objects, stamp)
-            if objects is None and self.settings.require_objects:
-                notes.append(f"sweep {stamp}: no objects within tolerance, dropped")
-                continue
-            routes = [m for t, m in self.routes if t <= t_ns]
-            try:
-                prepared = prepare_tick(
-                    cloud, objects, odom, routes[-1] if routes else None, self.settings.tick
-                )
-            except InvalidInputError as err:
-                notes.append(f"sweep {stamp}: {err}")
-                continue
-            notes.extend(f"sweep {stamp}: {n}" for n in prepared.notes)
-            yield prepared.tick
+def _stamp_or_none(msg: Any) -> int | None:
+    try:
+        return header_ns(msg)
+    except (ValueError, AttributeError, TypeError):
+        return None
 
 
 def replay_bag(
@@ -180,7 +171,9 @@ def replay_bag(
     except Exception as exc:  # rosbags raises many unrelated types for broken bags
         raise BagReadError(f"{bag}: cannot read bag: {type(exc).__name__}: {exc}") from exc
     estimator = ImportanceEstimator(config)
-    for tick in source.ticks(replay.notes):
+    for reset, tick in source.ticks(replay.notes):
+        if reset:  # a time jump in the bag: the node starts over, so do we
+            estimator.reset()
         try:
             result = estimator.step(tick)
         except InvalidInputError as err:  # the node reports these and goes on
