@@ -17,11 +17,12 @@
       mount_xyz: [0.0, 0.0, 2.4]  # [m] LiDAR position in the ego frame
       mount_rpy: [0.0, 0.0, 0.0]  # [rad] LiDAR roll, pitch, yaw in the ego frame
       use_intensity: true  # pass the intensity field on to the estimator
+      rate: 10.0  # [Hz] expected sweep rate: stale after 1/rate + sync.tolerance, gaps counted
     sync:
       tolerance: 0.05  # [s] max |stamp difference| of odometry/objects to a sweep
       max_wait: 0.2  # [s] how long a sweep waits for later odometry/objects
       queue: 3  # sweeps kept for their tick; beyond, the oldest is dropped (1 = newest only)
-      time_jump_reset: 2.0  # [s] a stamp this far back resets buffers (bag loop)
+      time_jump_reset: 2.0  # [s] a stamp step back, or forward beyond this, resets buffers once confirmed
     stale_timeout: 1.0  # [s] an input silent this long is reported stale
     require_objects: true  # skip a sweep that has no objects message in tolerance
     publish_markers: true  # publish ~/markers

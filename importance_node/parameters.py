@@ -52,20 +52,25 @@ NODE_PARAMETERS: dict[str, Spec] = {
     "lidar.mount_xyz": Spec([0.0, 0.0, 2.4], "[m] LiDAR position in the ego frame"),
     "lidar.mount_rpy": Spec([0.0, 0.0, 0.0], "[rad] LiDAR roll, pitch, yaw in the ego frame"),
     "lidar.use_intensity": Spec(True, "pass the intensity field on to the estimator"),
+    "lidar.rate": Spec(
+        10.0, "[Hz] expected sweep rate: stale after 1/rate + sync.tolerance, gaps counted"
+    ),
     "sync.tolerance": Spec(0.05, "[s] max |stamp difference| of odometry/objects to a sweep"),
     "sync.max_wait": Spec(0.2, "[s] how long a sweep waits for later odometry/objects"),
     "sync.queue": Spec(
         3, "sweeps kept for their tick; beyond, the oldest is dropped (1 = newest only)"
     ),
-    "sync.time_jump_reset": Spec(2.0, "[s] a stamp this far back resets buffers (bag loop)"),
+    "sync.time_jump_reset": Spec(
+        2.0, "[s] a stamp step back, or forward beyond this, resets buffers once confirmed"
+    ),
     "stale_timeout": Spec(1.0, "[s] an input silent this long is reported stale"),
     "require_objects": Spec(True, "skip a sweep that has no objects message in tolerance"),
     "publish_markers": Spec(True, "publish ~/markers"),
     "diagnostics_period": Spec(1.0, "[s] period of /diagnostics"),
     "seed": Spec(0, "seed of every tick"),
 }
-POSITIVE = ("sync.tolerance", "sync.max_wait", "sync.time_jump_reset", "stale_timeout",
-            "diagnostics_period")  # fmt: skip
+POSITIVE = ("lidar.rate", "sync.tolerance", "sync.max_wait", "sync.time_jump_reset",
+            "stale_timeout", "diagnostics_period")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -78,6 +83,7 @@ class NodeSettings:
     route_topic: str
     detections_type: str
     tick: TickConfig
+    lidar_period_ns: int
     sync_tolerance_ns: int
     sync_max_wait_s: float
     sync_queue: int
@@ -104,7 +110,7 @@ def node_settings(values: Mapping[str, Any]) -> NodeSettings:
     for name in POSITIVE:
         v = float(values[name])
         if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a finite number > 0 [s], got {values[name]!r}")
+            raise ValueError(f"{name} must be a finite number > 0, got {values[name]!r}")
     if values["detections_type"] not in adapter_names():
         raise ValueError(f"detections_type must be one of {adapter_names()}")
     for name in ("lidar.mount_xyz", "lidar.mount_rpy"):
@@ -130,6 +136,7 @@ def node_settings(values: Mapping[str, Any]) -> NodeSettings:
         route_topic=values["route_topic"],
         detections_type=values["detections_type"],
         tick=tick,
+        lidar_period_ns=round(1e9 / float(values["lidar.rate"])),
         sync_tolerance_ns=round(float(values["sync.tolerance"]) * 1e9),
         sync_max_wait_s=float(values["sync.max_wait"]),
         sync_queue=int(values["sync.queue"]),

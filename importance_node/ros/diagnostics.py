@@ -1,4 +1,5 @@
-"""Bookkeeping behind ``/diagnostics``: input rates, staleness, tick latency, rejections."""
+"""Bookkeeping behind ``/diagnostics``: input rates, staleness, tick latency and stage times,
+and what became of every sweep (``received == ticked + rejected + skipped + waiting``)."""
 
 from __future__ import annotations
 
@@ -8,82 +9,76 @@ from dataclasses import dataclass, field
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from importance_node.assembly import InputStats, Tally
+
+__all__ = ["InputStats", "LidarStats", "TickStats", "input_status", "tick_status"]
+
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-RATE_WINDOW_S = 5.0
+WINDOW = 1000  # ticks whose latencies and stage times are summarised
+# Where a tick's time goes, in order: decode = deserialising the cloud (in its callback),
+# wait = arrival to the start of its tick, adapters = messages -> TickInput, estimator,
+# outputs = building the result messages, publish = handing them to DDS.
+STAGES = ("decode", "wait", "adapters", "estimator", "outputs", "publish")
+
+
+def _window() -> collections.deque[float]:
+    return collections.deque(maxlen=WINDOW)
 
 
 @dataclass
-class InputStats:
-    """Arrivals and rejections of one input, on the steady clock [s]."""
+class LidarStats:
+    """What the stamps say about the sweeps that did not arrive, and NaN/Inf points."""
 
-    name: str
-    topic: str
-    required: bool = True
-    latched: bool = False
-    arrivals: collections.deque[float] = field(default_factory=collections.deque)
-    received: int = 0
-    rejected: int = 0
-    last_reason: str = ""
-    last_stamp_ns: int | None = None
+    expected_period_ns: int
+    missing: int = 0  # sweeps absent between consecutive stamps, at the expected period
+    nonfinite_points: int = 0
+    previous_ns: int | None = None
 
-    def arrived(self, now: float, stamp_ns: int | None) -> None:
-        self.received += 1
-        self.arrivals.append(now)
-        self.last_stamp_ns = stamp_ns
-        while self.arrivals and self.arrivals[0] < now - RATE_WINDOW_S:
-            self.arrivals.popleft()
-
-    def reject(self, reason: str) -> None:
-        self.rejected += 1
-        self.last_reason = reason
-
-    def rate(self, now: float) -> float:
-        recent = [t for t in self.arrivals if t >= now - RATE_WINDOW_S]
-        if len(recent) < 2:
-            return 0.0
-        return (len(recent) - 1) / max(recent[-1] - recent[0], 1e-9)
-
-    def silence(self, now: float) -> float:
-        """Seconds since the last message (inf when none came yet)."""
-        return now - self.arrivals[-1] if self.arrivals else math.inf
+    def stamp(self, stamp_ns: int) -> None:
+        if self.previous_ns is not None and stamp_ns > self.previous_ns:
+            gap = stamp_ns - self.previous_ns
+            self.missing += max(0, round(gap / self.expected_period_ns) - 1)
+        self.previous_ns = stamp_ns
 
 
 @dataclass
 class TickStats:
-    """Outcome of the ticks: latencies [ms] of the last ones and why the last one failed."""
+    """Outcome of the ticks: latencies and stage times [ms] of the last ones, last problem."""
 
-    ticks: int = 0
-    skipped: int = 0
     last_problem: str = ""
     ok: bool = True
-    latency_ms: collections.deque[float] = field(
-        default_factory=lambda: collections.deque(maxlen=100)
-    )
-    stamp_to_publish_ms: collections.deque[float] = field(
-        default_factory=lambda: collections.deque(maxlen=100)
-    )
-    compute_ms: collections.deque[float] = field(
-        default_factory=lambda: collections.deque(maxlen=100)
+    latency_ms: collections.deque[float] = field(default_factory=_window)
+    stamp_to_publish_ms: collections.deque[float] = field(default_factory=_window)
+    stages_ms: dict[str, collections.deque[float]] = field(
+        default_factory=lambda: {s: _window() for s in STAGES}
     )
     notes: str = ""
-    last_reset: str = ""
+    stale: str = ""
 
-    def problem(self, reason: str, sweep: bool = True) -> None:
-        """Record why nothing is published; ``sweep``: a LiDAR sweep was not ticked."""
-        self.skipped += int(sweep)
+    def problem(self, reason: str) -> None:
+        """Record why nothing is published."""
         self.last_problem = reason
         self.ok = False
 
 
-def _summary(values: collections.deque[float]) -> str:
+def summary(values: collections.deque[float]) -> str:
+    """``mean a / p50 b / p95 c / p99 d / max e`` of ``values``, or ``n/a``."""
     if not values:
         return "n/a"
     ordered = sorted(values)
-    p95 = ordered[min(len(ordered) - 1, int(0.95 * len(ordered)))]
-    return f"mean {sum(ordered) / len(ordered):.1f} / p95 {p95:.1f} / max {ordered[-1]:.1f}"
+
+    def pct(q: float) -> float:
+        return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+    return (
+        f"mean {sum(ordered) / len(ordered):.2f} / p50 {pct(0.5):.2f} / p95 {pct(0.95):.2f} "
+        f"/ p99 {pct(0.99):.2f} / max {ordered[-1]:.2f}"
+    )
 
 
-def input_status(stats: InputStats, now: float, stale_s: float, prefix: str) -> DiagnosticStatus:
+def input_status(
+    stats: InputStats, now: float, stale_s: float, prefix: str, extra: dict[str, str] | None = None
+) -> DiagnosticStatus:
     silence = stats.silence(now)
     level, message = OK, "receiving"
     if stats.latched:  # published once (e.g. the route): silence is normal
@@ -101,22 +96,45 @@ def input_status(stats: InputStats, now: float, stale_s: float, prefix: str) -> 
         "rejected": str(stats.rejected),
         "last_rejection": stats.last_reason,
         "last_stamp_ns": str(stats.last_stamp_ns),
+        **(extra or {}),
     }
     return _status(f"{prefix}: input {stats.name}", level, message, values)
 
 
-def tick_status(stats: TickStats, prefix: str) -> DiagnosticStatus:
-    level = OK if stats.ok else ERROR
+def lidar_values(
+    stats: InputStats, lidar: LidarStats, tally: Tally, waiting: int
+) -> dict[str, str]:
+    """Extra key-values of the LiDAR input: expected vs received rate, every sweep's fate."""
+    expected_hz = 1e9 / lidar.expected_period_ns
+    return {
+        "expected_rate_hz": f"{expected_hz:.2f}",
+        "missing_by_stamp": str(lidar.missing),
+        "ticked": str(tally.ticked),
+        "skipped": str(tally.skipped),
+        "waiting": str(waiting),
+        "balanced": str(tally.balanced(stats, waiting)),
+        "last_skip": tally.last_skip,
+        "nonfinite_points_dropped": str(lidar.nonfinite_points),
+        "resets": str(tally.resets),
+        "last_reset": tally.last_reset,
+    }
+
+
+def tick_status(stats: TickStats, tally: Tally, prefix: str) -> DiagnosticStatus:
+    level = OK if stats.ok and not stats.stale else ERROR
     message = "publishing" if stats.ok else f"not publishing: {stats.last_problem}"
+    if stats.stale:
+        message = f"not publishing: {stats.stale}"
     values = {
-        "ticks": str(stats.ticks),
-        "skipped_or_rejected": str(stats.skipped),
+        "ticks": str(tally.ticked),
+        "skipped_or_rejected": str(tally.skipped),
         "last_problem": stats.last_problem,
-        "tick_latency_ms": _summary(stats.latency_ms),
-        "stamp_to_publish_ms": _summary(stats.stamp_to_publish_ms),
-        "estimator_ms": _summary(stats.compute_ms),
+        "tick_latency_ms": summary(stats.latency_ms),
+        "stamp_to_publish_ms": summary(stats.stamp_to_publish_ms),
+        "estimator_ms": summary(stats.stages_ms["estimator"]),
+        **{f"stage_ms.{name}": summary(values) for name, values in stats.stages_ms.items()},
         "last_notes": stats.notes,
-        "last_reset": stats.last_reset,
+        "last_reset": tally.last_reset,
     }
     return _status(f"{prefix}: tick", level, message, values)
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.utilities import remove_ros_args, try_shutdown
 
 DESCRIPTION = """\
@@ -52,7 +52,9 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = EstimatorNode()
-        executor = MultiThreadedExecutor(num_threads=3)
+        # The tick has a thread of its own (see node.py): one executor thread is enough and
+        # avoids the MultiThreadedExecutor's busy main loop.
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,21 +1,27 @@
-"""``EstimatorNode``: subscribe, keep the latest inputs, tick once per LiDAR sweep, publish.
+"""``EstimatorNode``: subscribe, assemble one tick per LiDAR sweep, run it, publish.
 
-Wiring only. Callbacks adapt the stamp and store the message (:mod:`.inputs`); the tick runs
-in its own mutually exclusive callback group (woken by a guard condition), so input
-callbacks keep draining under a ``MultiThreadedExecutor`` while the estimator works:
+Threads: the executor (a ``SingleThreadedExecutor``, see :mod:`.main`) runs only short
+callbacks: deserialise and store a message in the :class:`~importance_node.assembly.
+TickAssembler`, and a 50 ms housekeeping timer (stale LiDAR, ``/diagnostics``). The tick
+runs in a thread of its own, woken by the callbacks:
 
-1. take the pending sweep with the odometry/objects nearest to its stamp;
-2. turn them into a ``TickInput`` (:func:`msg_adapters.tick.prepare_tick`);
+1. take the oldest ready sweep with the odometry/objects nearest to its stamp;
+2. turn them into a ``TickInput`` (:func:`importance_node.assembly.assemble`);
 3. run ``ImportanceEstimator.step``;
 4. publish ``~/objects``, ``~/markers``, ``~/ego_plan``.
 
+So no tick ever waits behind the executor, and no input waits behind a tick. (The
+``MultiThreadedExecutor`` used before re-submitted every queued callback to its pool on each
+pass of its main loop until a worker started it, so its main thread spun at 100 % CPU
+holding the GIL that the tick needed; see docs/live.md.)
+
 When a sweep cannot be ticked (stale or missing input, malformed message, unknown frame)
-nothing is published except a marker DELETEALL, and ``/diagnostics`` says why.
+nothing is published except a marker DELETEALL, and ``/diagnostics`` says why. Every LiDAR
+message is counted as ticked, rejected, skipped or still waiting.
 """
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from typing import Any
@@ -24,28 +30,27 @@ from diagnostic_msgs.msg import DiagnosticArray
 from importance_msgs.msg import ObjectImportanceArray
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.clock import Clock
+from rclpy.clock import Clock, JumpThreshold, TimeJump
 from rclpy.clock_type import ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
-from importance_node.core.types import (
-    ImportanceResult,
-    InvalidInputError,
-)
+from importance_node.assembly import AssemblyRules, InputStats, Synced, TickAssembler, assemble
+from importance_node.core.types import InvalidInputError
 from importance_node.estimator import ImportanceEstimator
 from importance_node.parameters import ESTIMATOR_PREFIX, estimator_config, node_settings
 from importance_node.ros import qos
 from importance_node.ros.diagnostics import (
-    InputStats,
+    LidarStats,
     TickStats,
     diagnostic_array,
     input_status,
+    lidar_values,
     tick_status,
 )
-from importance_node.ros.inputs import InputCache, Synced
 from importance_node.ros.parameters import declare_all
 from importance_node.ros.warmup import warmed_up
 from msg_adapters.detections import get_adapter
@@ -55,10 +60,10 @@ from msg_adapters.importance import (
     marker_array_from_result,
     object_importance_array_from_result,
 )
-from msg_adapters.tick import PreparedTick, prepare_tick
-from msg_adapters.time import header_ns
 
 HOUSEKEEPING_PERIOD_S = 0.05
+IDLE_WAIT_S = 0.05  # the tick thread re-checks at least this often (max_wait deadlines)
+STOP_TIMEOUT_S = 2.0
 
 
 class EstimatorNode(Node):
@@ -70,7 +75,7 @@ class EstimatorNode(Node):
         self._settings = node_settings(self._values)
         self._estimator = warmed_up(ImportanceEstimator(estimator_config(self._values)))
         self._next_estimator: ImportanceEstimator | None = None
-        self._lock = threading.Lock()
+        self._lock = threading.Condition()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         s = self._settings
         self._stats = {
@@ -79,14 +84,23 @@ class EstimatorNode(Node):
             "objects": InputStats("objects", s.objects_topic, required=s.require_objects),
             "route": InputStats("route", s.route_topic or "(none)", required=False, latched=True),
         }
+        self._assembler = TickAssembler(AssemblyRules.of(s), self._stats, self._on_event)
+        self._lidar = LidarStats(s.lidar_period_ns)
         self._ticks = TickStats()
-        self._cache = InputCache(s, self._stats)
         self._frame = s.tick.ego_frame or "ego_vehicle"
         self._markers_shown = False
-        self._silence_reported = False
+        self._last_sweep_ros_ns: int | None = None
         self._last_diagnostics = 0.0
+        self._stopping = False
         self._create_io()
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=False),
+            post_callback=self._on_clock_jump,
+        )  # fmt: skip
+        self._thread = threading.Thread(target=self._tick_loop, name="tick", daemon=True)
+        self._thread.start()
         self.get_logger().info(
             f"ticking on {s.lidar_topic} with {s.odometry_topic} and {s.objects_topic} "
             f"({s.detections_type})"
@@ -94,57 +108,72 @@ class EstimatorNode(Node):
 
     def _create_io(self) -> None:
         s = self._settings
-        inputs, tick = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
         objects_type = get_adapter(s.detections_type).message_class()
-        subscriptions: list[tuple[Any, str, Any, Any]] = [
-            (PointCloud2, s.lidar_topic, self._on_lidar, qos.SENSOR),
-            (Odometry, s.odometry_topic, self._on_odometry, qos.SENSOR_DEEP),
-            (objects_type, s.objects_topic, self._on_objects, qos.SENSOR_DEEP),
-        ]
+        # The cloud arrives serialised so that its deserialisation is measured.
+        self.create_subscription(PointCloud2, s.lidar_topic, self._on_lidar, qos.SENSOR, raw=True)
+        self.create_subscription(Odometry, s.odometry_topic, self._on_odometry, qos.SENSOR_DEEP)
+        self.create_subscription(objects_type, s.objects_topic, self._on_objects, qos.SENSOR_DEEP)
         if s.route_topic:
-            subscriptions.append((Path, s.route_topic, self._on_route, qos.LATCHED))
-        for msg_type, topic, callback, profile in subscriptions:
-            self.create_subscription(msg_type, topic, callback, profile, callback_group=inputs)
+            self.create_subscription(Path, s.route_topic, self._on_route, qos.LATCHED)
         self._pub_objects = self.create_publisher(ObjectImportanceArray, "~/objects", qos.OUTPUT)
         self._pub_markers = self.create_publisher(MarkerArray, "~/markers", qos.OUTPUT)
         self._pub_plan = self.create_publisher(Path, "~/ego_plan", qos.OUTPUT)
         self._pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", qos.OUTPUT)
-        self._wake = self.create_guard_condition(self._tick, callback_group=tick)
-        self.create_timer(
-            HOUSEKEEPING_PERIOD_S, self._housekeeping, callback_group=tick, clock=self._steady
-        )
+        self.create_timer(HOUSEKEEPING_PERIOD_S, self._housekeeping, clock=self._steady)
 
     def _now_s(self) -> float:
         return self._steady.now().nanoseconds * 1e-9
 
-    # -- input callbacks: stamp, store, wake the tick ------------------------------------
-
-    def _stamp(self, name: str, msg: Any) -> int | None:
-        try:
-            return header_ns(msg)
-        except ValueError as err:
-            with self._lock:
-                self._stats[name].reject(str(err))
-            return None
-
-    def _on_lidar(self, msg: PointCloud2) -> None:
-        stamp = self._stamp("lidar", msg)
-        if stamp is None:
-            return
+    def destroy_node(self) -> None:
+        """Stop the tick thread (it finishes the tick it is in), then the node."""
         with self._lock:
-            self._silence_reported = False
-            wake = self._cache.add_cloud(msg, stamp, self._now_s())
-        if wake:
-            self._wake.trigger()
+            self._stopping = True
+            self._lock.notify_all()
+        self._thread.join(timeout=STOP_TIMEOUT_S)
+        super().destroy_node()
+
+    # -- events of the assembler (called with the lock held) -----------------------------
+
+    def _on_event(self, kind: str, message: str) -> None:
+        if kind == "reset":
+            self.get_logger().warning(f"time jump: {message}")
+        elif kind == "skip":
+            self.get_logger().warning(f"not ticked: {message}", throttle_duration_sec=2.0)
+        else:
+            self.get_logger().warning(f"rejected {message}", throttle_duration_sec=2.0)
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        with self._lock:
+            self._assembler.reset(f"clock jumped back {-jump.delta.nanoseconds / 1e9:.3f} s")
+            self._last_sweep_ros_ns = None
+            self._lock.notify_all()
+
+    # -- input callbacks: store, wake the tick -------------------------------------------
+
+    def _on_lidar(self, raw: bytes) -> None:
+        started, reason = time.perf_counter(), ""
+        try:
+            msg = deserialize_message(raw, PointCloud2)
+        except Exception as err:  # malformed CDR: counted, never raised into the executor
+            msg, reason = None, f"cannot deserialise: {type(err).__name__}: {err}"
+        decode_ms = (time.perf_counter() - started) * 1e3
+        ros_now = self.get_clock().now().nanoseconds
+        with self._lock:
+            now = self._now_s()
+            if msg is None:
+                self._stats["lidar"].arrived(now, None)
+                self._stats["lidar"].reject(reason)
+                return
+            if self._assembler.add_sweep(msg, now, decode_ms):
+                self._lidar.stamp(self._assembler.waiting[-1].stamp_ns)
+                self._last_sweep_ros_ns = ros_now
+                self._ticks.stale = ""
+                self._lock.notify_all()
 
     def _on_stamped(self, name: str, msg: Any) -> None:
-        stamp = self._stamp(name, msg)
-        if stamp is None:
-            return
         with self._lock:
-            wake = self._cache.add_stamped(name, msg, stamp, self._now_s())
-        if wake:
-            self._wake.trigger()
+            if self._assembler.add(name, msg, self._now_s()):
+                self._lock.notify_all()
 
     def _on_odometry(self, msg: Odometry) -> None:
         self._on_stamped("odometry", msg)
@@ -154,77 +183,91 @@ class EstimatorNode(Node):
 
     def _on_route(self, msg: Path) -> None:
         with self._lock:
-            self._cache.set_route(msg, self._now_s())
+            self._assembler.set_route(msg, self._now_s())
 
-    # -- the tick ------------------------------------------------------------------------
+    # -- the tick thread -----------------------------------------------------------------
 
-    def _tick(self) -> None:
-        # Superseded sweeps and the newest one may all be ready: tick them in order.
-        for _ in range(self._settings.sync_queue):
-            self._tick_once()
+    def _next(self) -> tuple[Synced, Any] | None:
+        """Block until a sweep is ready (None when stopping); with the lock held."""
+        while not self._stopping:
+            now = self._now_s()
+            if self._assembler.has_work(now):
+                synced = self._assembler.take_ready(now)
+                if self._assembler.reset_reason:
+                    self._estimator.reset()
+                    self._assembler.reset_reason = ""
+                if self._next_estimator is not None:
+                    self._estimator, self._next_estimator = self._next_estimator, None
+                if synced is not None:
+                    return synced, self._settings
+            deadline = self._assembler.deadline()
+            wait = IDLE_WAIT_S if deadline is None else min(IDLE_WAIT_S, deadline - now)
+            self._lock.wait(timeout=max(wait, 0.001))
+        return None
+
+    def _tick_loop(self) -> None:
+        while True:
             with self._lock:
-                if not self._cache.has_work(self._now_s()):
+                job = self._next()
+            if job is None:
+                return
+            try:
+                self._tick(*job)
+            except Exception as err:  # a closing context, or a bug: never kill the thread
+                if self._stopping:
                     return
+                self.get_logger().error(f"tick failed: {type(err).__name__}: {err}")
 
-    def _tick_once(self) -> None:
-        with self._lock:
-            synced = self._cache.take_ready(self._now_s())
-            if self._cache.reset_reason:
-                self._estimator.reset()
-                self._ticks.last_reset = self._cache.reset_reason
-                self._cache.reset_reason = ""
-            if self._next_estimator is not None:
-                self._estimator, self._next_estimator = self._next_estimator, None
-            settings = self._settings
-        if synced is None:
-            return
-        if synced.problem:
-            self._fail(synced.problem, synced.sweep.stamp_ns)
-            return
+    def _tick(self, synced: Synced, settings: Any) -> None:
+        stages = {"decode": synced.sweep.decode_ms}
+        clock = time.perf_counter()
+        stages["wait"] = (self._now_s() - synced.sweep.arrival_s) * 1e3
         try:
-            prepared = prepare_tick(
-                synced.sweep.msg, synced.objects, synced.odometry, synced.route, settings.tick
-            )
-            started = time.perf_counter()
+            prepared = assemble(synced, settings.tick)
+            stages["adapters"] = (time.perf_counter() - clock) * 1e3
+            clock = time.perf_counter()
             result = self._estimator.step(prepared.tick)
-            compute_ms = (time.perf_counter() - started) * 1e3
+            stages["estimator"] = (time.perf_counter() - clock) * 1e3
         except InvalidInputError as err:
-            self._fail(f"rejected input: {err}", synced.sweep.stamp_ns)
+            reason = str(err) if synced.problem else f"rejected input: {err}"
+            self._fail(synced, reason)
             return
         except Exception as err:  # a bug in one tick must not stop the node
             self.get_logger().error(f"tick failed: {type(err).__name__}: {err}")
-            self._fail(f"estimator error: {type(err).__name__}: {err}", synced.sweep.stamp_ns)
+            self._fail(synced, f"estimator error: {type(err).__name__}: {err}")
             return
-        self._publish(result, prepared, synced, compute_ms)
-
-    def _publish(
-        self, result: ImportanceResult, prepared: PreparedTick, synced: Synced, compute_ms: float
-    ) -> None:
+        clock = time.perf_counter()
         frame, objects = prepared.ego_frame, prepared.tick.objects
-        self._pub_objects.publish(object_importance_array_from_result(result, objects, frame))
-        if self._settings.publish_markers:
-            self._pub_markers.publish(marker_array_from_result(result, objects, frame))
-            self._markers_shown = True
-        self._pub_plan.publish(ego_plan_path(result, frame))
+        outputs = [(self._pub_objects, object_importance_array_from_result(result, objects,
+                                                                            frame))]  # fmt: skip
+        if settings.publish_markers:
+            outputs.append((self._pub_markers, marker_array_from_result(result, objects, frame)))
+        outputs.append((self._pub_plan, ego_plan_path(result, frame)))
+        stages["outputs"] = (time.perf_counter() - clock) * 1e3
+        clock = time.perf_counter()
+        for publisher, msg in outputs:
+            publisher.publish(msg)
+        stages["publish"] = (time.perf_counter() - clock) * 1e3
         now_ros = self.get_clock().now().nanoseconds
         with self._lock:
+            self._markers_shown = self._markers_shown or settings.publish_markers
             self._frame = frame
+            self._assembler.ticked()
+            self._lidar.nonfinite_points += prepared.nonfinite_points
             t = self._ticks
-            t.ticks += 1
             t.ok, t.last_problem = True, ""
             t.latency_ms.append((self._now_s() - synced.sweep.arrival_s) * 1e3)
             t.stamp_to_publish_ms.append((now_ros - synced.sweep.stamp_ns) / 1e6)
-            t.compute_ms.append(compute_ms)
+            for name, value in stages.items():
+                t.stages_ms[name].append(value)
             t.notes = "; ".join((*prepared.notes, *result.diagnostics))[:500]
 
-    def _fail(self, reason: str, stamp_ns: int) -> None:
+    def _fail(self, synced: Synced, reason: str) -> None:
         """Publish nothing misleading: clear the markers, say why on /diagnostics."""
-        self.get_logger().warning(
-            f"sweep {stamp_ns} not ticked: {reason}", throttle_duration_sec=2.0
-        )
         with self._lock:
+            self._assembler.skip(synced.sweep, reason)
             self._ticks.problem(reason)
-        self._clear_markers(stamp_ns)
+        self._clear_markers(synced.sweep.stamp_ns)
         self._publish_diagnostics()
 
     def _clear_markers(self, stamp_ns: int) -> None:
@@ -232,28 +275,38 @@ class EstimatorNode(Node):
             self._pub_markers.publish(clear_markers(self._frame, stamp_ns))
         self._markers_shown = False
 
-    # -- housekeeping: waiting sweeps, silent inputs, /diagnostics --------------------------
+    # -- housekeeping (executor thread): stale LiDAR, /diagnostics -------------------------
+
+    def _lidar_stale(self, now: float) -> str:
+        """Why the LiDAR counts as stale now, or ``""``; with the lock held.
+
+        Stale after one expected period plus the sync tolerance without a sweep, measured
+        on the node's clock (sim time under ``use_sim_time``, so a slowed replay is not
+        stale); before the first sweep, after ``stale_timeout`` of steady time."""
+        s = self._settings
+        if self._last_sweep_ros_ns is None:
+            silence = self._stats["lidar"].silence(now)
+            if self._stats["lidar"].received == 0 and silence > s.stale_timeout_s:
+                return "no lidar message yet"
+            return ""
+        ros_now = self.get_clock().now().nanoseconds
+        gap_ns = ros_now - self._last_sweep_ros_ns
+        limit_ns = s.lidar_period_ns + s.sync_tolerance_ns
+        if gap_ns > limit_ns:
+            return f"lidar silent for {gap_ns / 1e9:.3f} s (stale, > {limit_ns / 1e9:.3f} s)"
+        return ""
 
     def _housekeeping(self) -> None:
         now = self._now_s()
         with self._lock:
-            # Also catches a wake-up lost while the tick group was busy.
-            work = self._cache.has_work(now)
-            lidar_silence = self._stats["lidar"].silence(now)
-            stale_s = self._settings.stale_timeout_s
-        if work:
-            self._tick()
-        if lidar_silence > stale_s and not self._silence_reported:
-            self._silence_reported = True
-            what = (
-                "no lidar message yet"
-                if math.isinf(lidar_silence)
-                else (f"lidar silent for {lidar_silence:.1f} s (stale)")
-            )
-            with self._lock:
-                self._ticks.problem(what, sweep=False)
+            stale = self._lidar_stale(now)
+            newly_stale = bool(stale) and not self._ticks.stale
+            self._ticks.stale = stale
+            due = now - self._last_diagnostics >= self._settings.diagnostics_period_s
+        if newly_stale:
+            self.get_logger().warning(stale)
             self._clear_markers(self.get_clock().now().nanoseconds)
-        if now - self._last_diagnostics >= self._settings.diagnostics_period_s:
+        if newly_stale or due:
             self._publish_diagnostics()
 
     def _publish_diagnostics(self) -> None:
@@ -261,8 +314,17 @@ class EstimatorNode(Node):
         with self._lock:
             prefix = self.get_name()
             stale_s = self._settings.stale_timeout_s
-            statuses = [input_status(s, now, stale_s, prefix) for s in self._stats.values()]
-            statuses.append(tick_status(self._ticks, prefix))
+            waiting = len(self._assembler.waiting)
+            extra = {
+                "lidar": lidar_values(
+                    self._stats["lidar"], self._lidar, self._assembler.tally, waiting
+                )
+            }
+            statuses = [
+                input_status(s, now, stale_s, prefix, extra.get(name))
+                for name, s in self._stats.items()
+            ]
+            statuses.append(tick_status(self._ticks, self._assembler.tally, prefix))
             self._last_diagnostics = now
         array = diagnostic_array(statuses)
         array.header.stamp = self.get_clock().now().to_msg()
@@ -282,7 +344,8 @@ class EstimatorNode(Node):
             return SetParametersResult(successful=False, reason=str(err))
         with self._lock:
             self._values, self._settings = values, settings
-            self._cache.settings = settings
+            self._assembler.rules = AssemblyRules.of(settings)
+            self._lidar.expected_period_ns = settings.lidar_period_ns
             if estimator is not None:
                 self._next_estimator = estimator
         return SetParametersResult(successful=True)

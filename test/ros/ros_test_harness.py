@@ -17,7 +17,7 @@ from derived_object_msgs.msg import ObjectArray
 from diagnostic_msgs.msg import DiagnosticArray
 from importance_msgs.msg import ObjectImportanceArray
 from nav_msgs.msg import Odometry, Path
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from ros_test_scene import (
     LIDAR,
@@ -48,7 +48,7 @@ class Harness:
     def __init__(self, overrides: dict[str, Any], objects_type: type = ObjectArray) -> None:
         params = [Parameter(k, value=v) for k, v in overrides.items()]
         self.node = EstimatorNode(parameter_overrides=params)
-        self.executor = MultiThreadedExecutor(num_threads=3)
+        self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()

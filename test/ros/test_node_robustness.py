@@ -30,6 +30,7 @@ def harness() -> Iterator[Harness]:
         {
             "diagnostics_period": 0.2,
             "stale_timeout": 0.6,
+            "lidar.rate": 2.0,  # sweeps come when a test sends them: stale after 0.55 s
             "sync.max_wait": 0.15,
             "use_sim_time": False,
         }
@@ -171,7 +172,7 @@ def test_out_of_order_stamp_is_rejected(harness: Harness) -> None:
     assert harness.wait_output(stamp) is not None
     old = stamp - 50_000_000
     harness.send(old, odom=False, objects=False)
-    status = harness.wait_status(": input lidar", "out-of-order")
+    status = harness.wait_status(": input lidar", "older than the newest lidar message")
     assert status is not None and status.level == DiagnosticStatus.WARN
     harness.spin(0.3)
     assert harness.output_at(old) is None
@@ -210,9 +211,11 @@ def test_large_jump_back_resets_instead_of_rejecting(harness: Harness) -> None:
     stamp = harness.next_stamp()
     harness.send(stamp)
     assert harness.wait_output(stamp) is not None
-    harness.stamp -= 5_000_000_000  # a bag played again from its start
+    harness.stamp -= 1_000_000_000  # a short bag played again from its start (no sim clock)
+    first = harness.next_stamp()
+    harness.send(first)  # held as a possible jump: one stray stamp must not reset
     replayed = harness.next_stamp()
-    harness.send(replayed)
+    harness.send(replayed)  # continues from the held one: the jump is confirmed
     assert harness.wait_output(replayed) is not None
     status = harness.wait_status(": tick", "jumped back")
     assert status is not None and status.level == DiagnosticStatus.OK
