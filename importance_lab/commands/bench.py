@@ -1,4 +1,6 @@
-"""``importance bench``: estimator tick latency and throughput, batched vs reference.
+"""``importance bench``: estimator tick latency and throughput, batched vs reference;
+``--live BAG``: the running node over DDS (:mod:`importance_lab.dds.live_bench`);
+``--soak BAG``: the node under a long looped replay (RSS, missed ticks).
 
 Exit status 0 on success, 2 on bad arguments.
 """
@@ -46,10 +48,40 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="8 and 64 objects, 30k and 120k points, 1 thread, few repeats",
     )
     parser.add_argument("--output", type=Path, default=None, help="write results as JSON here")
+    live = parser.add_argument_group("the node over DDS")
+    mode = live.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--live",
+        type=Path,
+        metavar="BAG",
+        help="play BAG into a fresh estimator per --rate; latency and stages",
+    )
+    mode.add_argument(
+        "--soak",
+        type=Path,
+        metavar="BAG",
+        help="loop BAG into one estimator until --ticks; RSS and missed ticks",
+    )
+    live.add_argument(
+        "--rate",
+        type=float,
+        nargs="+",
+        default=[1.0],
+        help="playback speed factors (--live: one run each; --soak: the first)",
+    )
+    live.add_argument("--ticks", type=int, default=36_000, help="--soak: sweeps to send")
+    live.add_argument(
+        "--cpu",
+        type=int,
+        default=None,
+        help="--live: pin the node to this CPU (e.g. with the other one loaded)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.live is not None or args.soak is not None:
+        return _run_node(args)
     objects, points, repeats, ref_repeats = (
         args.objects,
         args.points,
@@ -78,3 +110,18 @@ def run(args: argparse.Namespace) -> int:
         args.output.write_text(json.dumps(to_json(cases), indent=2) + "\n")
         print(f"wrote {args.output}")
     return 0
+
+
+def _run_node(args: argparse.Namespace) -> int:
+    from importance_lab.dds import live_bench
+
+    bag = args.live if args.live is not None else args.soak
+    if not bag.exists():
+        print(f"no such bag: {bag}", file=sys.stderr)
+        return 2
+    if min(args.rate) <= 0 or args.ticks < 1:
+        print("rates must be > 0 and --ticks >= 1", file=sys.stderr)
+        return 2
+    if args.live is not None:
+        return live_bench.run_live(bag, args.rate, args.output, args.cpu)
+    return live_bench.run_soak(bag, args.ticks, args.rate[0], args.output)

@@ -1,144 +1,283 @@
-"""Measure the live node on a replayed bag: ticks per second and LiDAR-to-result latency.
+"""The live node measured over DDS: ``importance bench --live BAG`` and ``--soak BAG``.
 
-    python -m importance_lab.dds.live_bench BAG [--rate 1 4] [--lidar-topic T]
+``--live``: for each rate, a fresh ``estimator`` process (``use_sim_time``) is fed the bag by
+``importance play --clock --rate R``. A :class:`~importance_lab.dds.session.Probe` in this
+process records the first arrival of every sweep and of every result; per rate the JSON
+holds
 
-For each rate the bag is played by ``importance play --clock`` into a fresh ``estimator``
-process (``use_sim_time``). A probe node in this process subscribes to the LiDAR topic and
-to ``~/objects``; it reports
+* ``sweeps`` (LiDAR messages in the bag), ``published`` (results seen), ``dropped``;
+* ``latency_ms`` {p50, p95, p99, max}: sweep arrival -> result arrival at the probe, both on
+  this process' monotonic clock (sweep-to-publish, plus one small DDS hop);
+* ``stages_ms``: where the node's time goes, from its own ``/diagnostics`` (deserialising
+  the cloud, waiting for its inputs, adapters, estimator, output building, publishing);
+* ``node``: its accounting (``received == ticked + rejected + skipped + waiting``).
 
-* ``ticks_per_s``: results received per second of wall time between the first and the last
-  LiDAR sweep (sweeps that arrive while a tick runs are dropped by the node, so at high rates
-  this is the sustained maximum);
-* ``latency_ms``: for each result, its arrival at the probe minus the arrival of the sweep
-  with the same stamp at the probe (both on this process' monotonic clock; this leaves out
-  the DDS transfer of the cloud itself, about 1 ms on one host);
-* the node's own ``stamp_to_publish_ms`` from ``/diagnostics`` (sim time minus sweep stamp).
+``--soak``: one estimator process, the bag played in a loop from this process (the clock
+and stamps jump back at each loop, so every loop exercises the reset) until the node has
+ticked ``--ticks`` sweeps; reports the node's RSS after warm-up and at the end, and every
+sweep sent but not ticked.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import signal
-import subprocess
+import os
+import statistics
 import sys
+import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from importance_msgs.msg import ObjectImportanceArray
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.utilities import try_shutdown
-from sensor_msgs.msg import PointCloud2
 
-from importance_lab.dds import qos
-from msg_adapters.time import header_ns
+from importance_lab.dds.session import (
+    LIDAR_TOPIC,
+    READY_TIMEOUT_S,
+    RESULT_TOPIC,
+    Probe,
+    Session,
+    estimator_command,
+    play_command,
+)
 
-BIN = Path(sys.executable).parent
-
-
-def _spin_until(executor: Any, done: Any, timeout: float) -> None:
-    end = time.monotonic() + timeout
-    while not done() and time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)
+NODE_ARGS = ("-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.5")
+STAGES = ("decode", "wait", "adapters", "estimator", "outputs", "publish")
 
 
-def measure(bag: Path, rate: float, lidar_topic: str) -> dict[str, Any]:
-    """One play of ``bag`` at ``rate`` into a fresh estimator; see the module docstring."""
-    node = subprocess.Popen(
-        [str(BIN / "estimator"), "--ros-args", "-p", "use_sim_time:=true",
-         "-p", "diagnostics_period:=0.5"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    probe = rclpy.create_node("replay_bench_probe")
-    sweeps: dict[int, float] = {}
-    results: dict[int, float] = {}
-    diagnostics: list[DiagnosticArray] = []
-
-    def first_arrival(store: dict[int, float]) -> Any:
-        def callback(msg: Any) -> None:
-            store.setdefault(header_ns(msg), time.monotonic())
-
-        return callback
-
-    probe.create_subscription(PointCloud2, lidar_topic, first_arrival(sweeps), qos.SENSOR)
-    probe.create_subscription(
-        ObjectImportanceArray, "/importance_estimator/objects", first_arrival(results), qos.PROBE
-    )
-    probe.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, qos.PROBE)
-    executor = SingleThreadedExecutor()
-    executor.add_node(probe)
-    try:
-        _spin_until(executor, lambda: probe.count_publishers("/diagnostics") > 0, 60)
-        player = subprocess.Popen(
-            [str(BIN / "importance"), "play", str(bag), "--clock", "--rate", str(rate),
-             "--wait-for-subscribers", "10", "--delay", "1.0"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )  # fmt: skip
-        _spin_until(executor, lambda: player.poll() is not None, 600)
-        _spin_until(executor, lambda: False, 1.5)  # let the last results and diagnostics in
-    finally:
-        node.send_signal(signal.SIGINT)
-        node.wait(timeout=20)
-        probe.destroy_node()
-    return _summary(rate, sweeps, results, diagnostics)
+def parse_summary(text: str | None) -> dict[str, float] | None:
+    """``"mean 1.0 / p50 ..."`` (the node's diagnostics) -> ``{"mean": 1.0, ...}``."""
+    if not text or text == "n/a":
+        return None
+    out = {}
+    for part in text.split("/"):
+        key, _, value = part.strip().partition(" ")
+        out[key] = float(value)
+    return out
 
 
-def _summary(
-    rate: float, sweeps: dict[int, float], results: dict[int, float], diagnostics: list[Any]
-) -> dict[str, Any]:
-    window = max(sweeps.values()) - min(sweeps.values()) if len(sweeps) > 1 else float("nan")
-    latency = np.array([1e3 * (t - sweeps[s]) for s, t in results.items() if s in sweeps])
-    node_view: dict[str, str] = {}
-    lidar: dict[str, str] = {}
-    for array in diagnostics[::-1]:
-        tick = [s for s in array.status if s.name.endswith(": tick")]
-        if tick:
-            node_view = {kv.key: kv.value for kv in tick[0].values}
-            lidar = next(
-                {kv.key: kv.value for kv in s.values}
-                for s in array.status
-                if s.name.endswith(": input lidar")
-            )
-            break
+def count_sweeps(bag: Path, lidar_topic: str = LIDAR_TOPIC) -> int:
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        return sum(c.msgcount for c in reader.connections if c.topic == lidar_topic)
+
+
+def _percentiles(values: Sequence[float]) -> dict[str, float | None]:
+    if not values:
+        return {"p50": None, "p95": None, "p99": None, "max": None}
+    a = np.asarray(values)
     return {
-        "rate": rate,
-        "sweeps_seen": len(sweeps),
-        "results": len(results),
-        "ticks_per_s": round(len(results) / window, 2) if window > 0 else None,
-        "latency_ms": {
-            "p50": round(float(np.percentile(latency, 50)), 1) if latency.size else None,
-            "p95": round(float(np.percentile(latency, 95)), 1) if latency.size else None,
-            "max": round(float(latency.max()), 1) if latency.size else None,
-        },
-        "node_stamp_to_publish_ms": node_view.get("stamp_to_publish_ms"),
-        "node_tick_latency_ms": node_view.get("tick_latency_ms"),
-        "node_estimator_ms": node_view.get("estimator_ms"),
-        "node_not_ticked": node_view.get("skipped_or_rejected"),
-        "node_last_problem": node_view.get("last_problem"),
-        "node_lidar_received": lidar.get("received"),
-        "node_lidar_rejected": lidar.get("rejected"),
-        "node_lidar_last_rejection": lidar.get("last_rejection"),
+        "p50": round(float(np.percentile(a, 50)), 1),
+        "p95": round(float(np.percentile(a, 95)), 1),
+        "p99": round(float(np.percentile(a, 99)), 1),
+        "max": round(float(a.max()), 1),
     }
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("bag", type=Path)
-    parser.add_argument("--rate", type=float, nargs="+", default=[1.0])
-    parser.add_argument("--lidar-topic", default="/carla/ego_vehicle/lidar")
-    args = parser.parse_args(argv)
-    rclpy.init()
+def _node_view(probe: Probe) -> dict[str, Any]:
+    tick, lidar = probe.status_values(": tick"), probe.status_values(": input lidar")
+    stages = {s: parse_summary(tick.get(f"stage_ms.{s}")) for s in STAGES}
+    return {
+        "stages_ms": stages,
+        "tick_latency_ms": parse_summary(tick.get("tick_latency_ms")),
+        "node": {
+            k: lidar.get(k)
+            for k in (
+                "received",
+                "ticked",
+                "rejected",
+                "skipped",
+                "waiting",
+                "balanced",
+                "missing_by_stamp",
+                "nonfinite_points_dropped",
+                "last_rejection",
+                "last_skip",
+                "resets",
+            )
+        },
+    }
+
+
+def _wait_settled(probe: Probe, timeout: float) -> None:
+    """Until every sweep seen has a result (or ``timeout``), then two diagnostics periods."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with probe._lock:
+            pending = set(probe.sweeps) - set(probe.results)
+        if not pending:
+            break
+        time.sleep(0.05)
+    time.sleep(1.2)
+
+
+def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[str, Any]:
+    """One play of ``bag`` at ``rate`` into a fresh estimator (see the module docstring)."""
+    probe = Probe(RESULT_TOPIC, LIDAR_TOPIC, name="importance_bench_probe")
+    session = Session(logs / f"rate_{rate:g}")
     try:
-        for rate in args.rate:
-            print(json.dumps(measure(args.bag, rate, args.lidar_topic)))
+        node = session.start("node", estimator_command((), NODE_ARGS))
+        if cpu is not None:
+            os.sched_setaffinity(node.pid, {cpu})
+        session.wait(lambda: probe.publishers("/diagnostics") > 0 and probe.subscribers(
+            LIDAR_TOPIC) > 1, READY_TIMEOUT_S, "waiting for the node")  # fmt: skip
+        load = os.getloadavg()
+        session.play(play_command(bag, rate, clock=True, delay=1.0))
+        _wait_settled(probe, 10.0)
+        view = _node_view(probe)
+        code = session.stop("node")
     finally:
-        try_shutdown()
+        session.close()
+        probe.close()
+    sweeps = count_sweeps(bag)
+    latency = [1e3 * (t - probe.sweeps[s]) for s, (t, _) in probe.results.items()
+               if s in probe.sweeps]  # fmt: skip
+    return {
+        "rate": rate,
+        "lidar_hz": round(10.0 * rate, 2),
+        "sweeps": sweeps,
+        "sweeps_seen_by_probe": len(probe.sweeps),
+        "published": len(probe.results),
+        "dropped": sweeps - len(probe.results),
+        "latency_ms": _percentiles(latency),
+        **view,
+        "node_exit_code": code,
+        "loadavg_at_start": [round(x, 2) for x in load],
+    }
+
+
+def run_live(bag: Path, rates: Sequence[float], output: Path | None,
+             cpu: int | None = None) -> int:  # fmt: skip
+    results = []
+    with tempfile.TemporaryDirectory(prefix="bench_live_") as tmp:
+        for rate in rates:
+            result = measure(bag, rate, Path(tmp), cpu)
+            print(json.dumps(result), flush=True)
+            results.append(result)
+    if output is not None:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(json.dumps({"bag": str(bag), "runs": results}, indent=2) + "\n")
+        print(f"wrote {output}", file=sys.stderr)
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+# -- soak -----------------------------------------------------------------------------------
+
+
+def _rss_kib(pid: int) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return 0
+
+
+class _Looper:
+    """Plays one bag again and again on one set of publishers (``BagPlayer`` internals)."""
+
+    def __init__(self, bag: Path, rate: float) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.qos import QoSProfile
+        from rosgraph_msgs.msg import Clock
+
+        from importance_lab.dds.player import BagPlayer, PlayOptions
+
+        self._rclpy, self.context = rclpy, Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("importance_soak_player", context=self.context)
+        self.player = BagPlayer(self.node, bag, PlayOptions(rate=rate, clock=True))
+        from rosbags.rosbag2 import Reader
+
+        self._reader_class = Reader
+        with Reader(bag) as reader:
+            self.connections = self.player._connections(reader)
+            self.publishers = self.player._publishers(self.connections)
+        self.clock = self.node.create_publisher(Clock, "/clock", QoSProfile(depth=10))
+
+    def play_once(self) -> None:
+        with self._reader_class(self.player.bag) as reader:
+            connections = [c for c in reader.connections
+                           if c.id in self.publishers]  # fmt: skip
+            self.player._run(reader.messages(connections=connections), self.publishers,
+                             self.clock)  # fmt: skip
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)
+
+
+def run_soak(bag: Path, ticks: int, rate: float, output: Path | None,
+             warmup_fraction: float = 0.1) -> int:  # fmt: skip
+    """Loop the bag into one node until it ticked ``ticks`` sweeps; RSS and missed ticks."""
+    per_loop = count_sweeps(bag)
+    probe = Probe(RESULT_TOPIC, None, name="importance_soak_probe")
+    with tempfile.TemporaryDirectory(prefix="bench_soak_") as tmp:
+        session = Session(Path(tmp))
+        looper = None
+        try:
+            node = session.start("node", estimator_command((), NODE_ARGS))
+            session.wait(lambda: probe.publishers("/diagnostics") > 0, READY_TIMEOUT_S,
+                         "waiting for the node")  # fmt: skip
+            looper = _Looper(bag, rate)
+            session.wait(lambda: probe.subscribers(LIDAR_TOPIC) > 0, 30, "waiting for matching")
+            time.sleep(1.0)
+            loops, sent, samples, start = 0, 0, [], time.monotonic()
+            while sent < ticks:
+                looper.play_once()
+                loops, sent = loops + 1, sent + per_loop
+                samples.append((sent, _rss_kib(node.pid)))
+                if loops % 20 == 0:
+                    view = probe.status_values(": input lidar")
+                    print(
+                        f"soak: {sent} sweeps sent, node ticked {view.get('ticked')}, "
+                        f"RSS {samples[-1][1] / 1024:.1f} MiB",
+                        file=sys.stderr,
+                        flush=True,
+                    )
+            time.sleep(1.5)  # the last ticks and two diagnostics periods
+            lidar = probe.status_values(": input lidar")
+            code = session.stop("node")
+        finally:
+            if looper is not None:
+                looper.close()
+            session.close()
+            probe.close()
+    warm = next(rss for n, rss in samples if n >= warmup_fraction * sent)
+    end = samples[-1][1]
+    ticked = int(lidar.get("ticked", 0))
+    result = {
+        "bag": str(bag),
+        "rate": rate,
+        "loops": loops,
+        "sweeps_sent": sent,
+        "seconds": round(time.monotonic() - start, 1),
+        "node": {
+            k: lidar.get(k)
+            for k in (
+                "received",
+                "ticked",
+                "rejected",
+                "skipped",
+                "waiting",
+                "balanced",
+                "last_skip",
+                "last_rejection",
+                "resets",
+            )
+        },
+        "missed_ticks": sent - ticked,
+        "rss_mib": {
+            "after_warmup": round(warm / 1024, 1),
+            "end": round(end / 1024, 1),
+            "median": round(statistics.median(r for _, r in samples) / 1024, 1),
+        },
+        "rss_growth_after_warmup_pct": round(100.0 * (end - warm) / warm, 2),
+        "node_exit_code": code,
+    }
+    print(json.dumps(result, indent=2))
+    if output is not None:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(json.dumps(result, indent=2) + "\n")
+    return 0

@@ -13,25 +13,26 @@ from __future__ import annotations
 import os
 import random
 import signal
-import subprocess
-import sys
-import threading
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
 
+from importance_lab.dds.session import (
+    NODE_NAME,
+    READY_TIMEOUT_S,
+    RESULT_TOPIC,
+    Probe,
+    Session,
+    SessionError,
+    estimator_command,
+    play_command,
+    record_command,
+)
 from importance_lab.evaluation.replay import ReplaySettings
 
-NODE_NAME = "importance_estimator"
-RESULT_TOPIC = f"/{NODE_NAME}/objects"
-READY_TIMEOUT_S = 60.0  # cold start of the node imports torch
-STOP_TIMEOUT_S = 10.0
+__all__ = ["NODE_NAME", "RESULT_TOPIC", "LiveRunError", "LiveScene", "Monitor", "run_scene"]
 
-
-class LiveRunError(RuntimeError):
-    """A DDS run that did not complete (process failed, not ready, result missing)."""
+LiveRunError = SessionError
 
 
 @dataclass(frozen=True)
@@ -44,86 +45,16 @@ class LiveScene:
     seconds: float
 
 
-class Monitor:
-    """An rclpy node in this process that watches the graph and the node's results."""
+class Monitor(Probe):
+    """The probe of a live run: the node's results (sweeps are not needed here)."""
 
     def __init__(self, result_topic: str = RESULT_TOPIC) -> None:
-        import rclpy
-        from importance_msgs.msg import ObjectImportanceArray
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
-        from importance_lab.dds import qos
-
-        self._rclpy = rclpy
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node: Any = rclpy.create_node("importance_demo_monitor", context=self.context)
-        self.stamps: set[int] = set()
-        self._lock = threading.Lock()
-        self.node.create_subscription(ObjectImportanceArray, result_topic, self._on_result,
-                                      qos.PROBE)  # fmt: skip
-        self.result_topic = result_topic
-        self._executor = SingleThreadedExecutor(context=self.context)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._executor.spin, daemon=True)
-        self._thread.start()
-
-    def _on_result(self, msg: object) -> None:
-        stamp = msg.header.stamp  # type: ignore[attr-defined]
-        with self._lock:
-            self.stamps.add(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
-
-    def seen(self, stamp_ns: int) -> bool:
-        with self._lock:
-            return stamp_ns in self.stamps
-
-    def reset(self) -> None:
-        with self._lock:
-            self.stamps.clear()
+        super().__init__(result_topic, lidar_topic=None, name="importance_demo_monitor")
 
     def ready(self, lidar_topic: str) -> bool:
         """The node listens to the LiDAR and the recorder (besides us) to the results."""
-        node_ready = self.node.count_subscribers(lidar_topic) >= 1
-        return bool(node_ready and self.node.count_subscribers(self.result_topic) >= 2)
-
-    def close(self) -> None:
-        self._executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.shutdown(context=self.context)
-
-
-def _start(cmd: list[str], log: Path) -> tuple[subprocess.Popen[bytes], IO[bytes]]:
-    handle = log.open("wb")
-    # own session: a Ctrl-C at the terminal reaches us, and we stop children in order
-    return subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT,
-                            start_new_session=True), handle  # fmt: skip
-
-
-def _stop(proc: subprocess.Popen[bytes], name: str) -> None:
-    """SIGINT (clean bag close), then SIGTERM, then SIGKILL; only this child's pid."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        if proc.poll() is not None:
-            return
-        proc.send_signal(sig)
-        try:
-            proc.wait(timeout=STOP_TIMEOUT_S)
-            return
-        except subprocess.TimeoutExpired:
-            continue
-    raise LiveRunError(f"{name} (pid {proc.pid}) did not stop")
-
-
-def _wait(condition: Callable[[], bool], timeout: float, procs: dict[str, subprocess.Popen[bytes]],
-          what: str) -> None:  # fmt: skip
-    deadline = time.monotonic() + timeout
-    while not condition():
-        for name, proc in procs.items():
-            if proc.poll() is not None and name != "player":
-                raise LiveRunError(f"{name} exited with {proc.returncode} while {what}")
-        if time.monotonic() > deadline:
-            raise LiveRunError(f"timed out after {timeout:.0f} s {what}")
-        time.sleep(0.05)
+        node_ready = self.subscribers(lidar_topic) >= 1
+        return bool(node_ready and self.subscribers(self.result_topic) >= 2)
 
 
 def run_scene(
@@ -136,46 +67,29 @@ def run_scene(
         ``last_stamp_ns``.
     """
     start = time.perf_counter()
-    recording, logs = out / "recordings" / bag.name, out / "logs"
-    logs.mkdir(parents=True, exist_ok=True)
+    recording = out / "recordings" / bag.name
     recording.parent.mkdir(parents=True, exist_ok=True)
-    py = [sys.executable, "-m"]
-    ros_args = [a for f in params_files for a in ("--params-file", str(f))]
     topics = [t for t in (settings.lidar_topic, settings.odometry_topic, settings.objects_topic,
                           settings.route_topic) if t]  # fmt: skip
-    procs: dict[str, subprocess.Popen[bytes]] = {}
-    handles: list[IO[bytes]] = []
     monitor.reset()
+    session = Session(out / "logs")
     try:
-        for name, cmd in (
-            ("recorder", [*py, "importance_lab.cli", "record", str(recording), "--topics",
-                          monitor.result_topic]),
-            ("node", [*py, "importance_node.ros.main", "--ros-args", "-r",
-                      f"__node:={NODE_NAME}", *ros_args]),
-        ):  # fmt: skip
-            procs[name], handle = _start(cmd, logs / f"{bag.name}.{name}.log")
-            handles.append(handle)
-        _wait(lambda: monitor.ready(settings.lidar_topic), READY_TIMEOUT_S, procs,
-              "waiting for the node and the recorder to subscribe")  # fmt: skip
-        play = [*py, "importance_lab.cli", "play", str(bag), "--rate", str(rate), "--topics",
-                *topics, "--wait-for-subscribers", "10"]  # fmt: skip
-        procs["player"], handle = _start(play, logs / f"{bag.name}.player.log")
-        handles.append(handle)
-        _wait(lambda: procs["player"].poll() is not None, 3600.0, procs, "playing")
-        if procs["player"].returncode != 0:
-            raise LiveRunError(f"player exited with {procs['player'].returncode}")
+        session.start(f"{bag.name}.recorder", record_command(recording, [monitor.result_topic]))
+        session.start(f"{bag.name}.node", estimator_command(params_files))
+        session.wait(lambda: monitor.ready(settings.lidar_topic), READY_TIMEOUT_S,
+                     "waiting for the node and the recorder to subscribe")  # fmt: skip
+        session.play(play_command(bag, rate, clock=False, topics=topics),
+                     name=f"{bag.name}.player")  # fmt: skip
         what = f"waiting for the node's result at the annotation stamp {last_stamp_ns}"
-        _wait(lambda: monitor.seen(last_stamp_ns), 30.0, procs, what)
+        session.wait(lambda: monitor.seen(last_stamp_ns), 30.0, what,
+                     may_exit=(f"{bag.name}.player",))  # fmt: skip
         time.sleep(0.3)  # the recorder got the same sample; let it write it
     finally:
-        for name in ("player", "node", "recorder"):
-            if name in procs:
-                _stop(procs[name], name)
-        for handle in handles:
-            handle.close()
-    if procs["recorder"].returncode not in (0, -signal.SIGINT):
-        raise LiveRunError(f"recorder exited with {procs['recorder'].returncode}")
-    return LiveScene(bag.name, recording, len(monitor.stamps), time.perf_counter() - start)
+        codes = session.close()
+    recorder = codes.get(f"{bag.name}.recorder")
+    if recorder not in (0, -signal.SIGINT):
+        raise LiveRunError(f"recorder exited with {recorder}")
+    return LiveScene(bag.name, recording, len(monitor.results), time.perf_counter() - start)
 
 
 def ros_environment(log_dir: Path) -> None:
