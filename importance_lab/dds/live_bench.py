@@ -41,6 +41,7 @@ from importance_lab.dds.session import (
     estimator_command,
     play_command,
 )
+from importance_node.ros.main import use_dds_profile
 
 NODE_ARGS = ("-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.5")
 STAGES = ("decode", "wait", "adapters", "estimator", "outputs", "publish")
@@ -101,6 +102,12 @@ def _node_view(probe: Probe) -> dict[str, Any]:
     }
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far [s] (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _wait_settled(probe: Probe, timeout: float) -> None:
     """Until every sweep seen has a result (or ``timeout``), then two diagnostics periods."""
     end = time.monotonic() + timeout
@@ -115,6 +122,7 @@ def _wait_settled(probe: Probe, timeout: float) -> None:
 
 def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[str, Any]:
     """One play of ``bag`` at ``rate`` into a fresh estimator (see the module docstring)."""
+    use_dds_profile()  # before the probe's participant: it receives the clouds too
     probe = Probe(RESULT_TOPIC, LIDAR_TOPIC, name="importance_bench_probe")
     session = Session(logs / f"rate_{rate:g}")
     try:
@@ -124,8 +132,10 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
         session.wait(lambda: probe.publishers("/diagnostics") > 0 and probe.subscribers(
             LIDAR_TOPIC) > 1, READY_TIMEOUT_S, "waiting for the node")  # fmt: skip
         load = os.getloadavg()
+        cpu_before = cpu_seconds(node.pid)
         session.play(play_command(bag, rate, clock=True, delay=1.0))
         _wait_settled(probe, 10.0)
+        cpu_used = cpu_seconds(node.pid) - cpu_before
         view = _node_view(probe)
         code = session.stop("node")
     finally:
@@ -142,6 +152,9 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
         "published": len(probe.results),
         "dropped": sweeps - len(probe.results),
         "latency_ms": _percentiles(latency),
+        # The node's CPU time while playing (all its threads, DDS included), per sweep: what
+        # one core must give it, whatever else runs on the machine.
+        "node_cpu_ms_per_sweep": round(1e3 * cpu_used / max(sweeps, 1), 1),
         **view,
         "node_exit_code": code,
         "loadavg_at_start": [round(x, 2) for x in load],
@@ -212,6 +225,7 @@ def run_soak(bag: Path, ticks: int, rate: float, output: Path | None,
              warmup_fraction: float = 0.1) -> int:  # fmt: skip
     """Loop the bag into one node until it ticked ``ticks`` sweeps; RSS and missed ticks."""
     per_loop = count_sweeps(bag)
+    use_dds_profile()
     probe = Probe(RESULT_TOPIC, None, name="importance_soak_probe")
     with tempfile.TemporaryDirectory(prefix="bench_soak_") as tmp:
         session = Session(Path(tmp))

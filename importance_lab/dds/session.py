@@ -162,8 +162,11 @@ class Session:
     """Child processes of one DDS run (see the module docstring); a context manager."""
 
     def __init__(self, logs: Path, env: dict[str, str] | None = None) -> None:
+        from importance_node.ros.main import use_dds_profile
+
         self.logs = Path(logs)
         self.logs.mkdir(parents=True, exist_ok=True)
+        use_dds_profile()  # the player's participant too must carry 1 MB samples
         self.env = env
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self._handles: list[IO[bytes]] = []

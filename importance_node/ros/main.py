@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -28,6 +30,30 @@ every parameter, its unit and default: config/estimator.yaml (share/importance_n
 """
 
 
+DDS_PROFILE = "fastdds_large_samples.xml"
+
+
+def dds_profile() -> Path | None:
+    """The package's Fast DDS profile for large clouds (source tree or colcon share)."""
+    candidates = [Path(__file__).resolve().parents[2] / "config" / DDS_PROFILE]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("importance_node")) / "config"
+                          / DDS_PROFILE)  # fmt: skip
+    except Exception:  # not installed with colcon: the source tree's copy
+        pass
+    return next((p for p in candidates if p.is_file()), None)
+
+
+def use_dds_profile() -> None:
+    """Point Fast DDS at :func:`dds_profile` unless the user chose a profile or another RMW."""
+    rmw = os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    profile = dds_profile()
+    if rmw == "rmw_fastrtps_cpp" and profile is not None:
+        os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profile))
+
+
 def _parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="estimator",
@@ -45,6 +71,7 @@ def main(args: list[str] | None = None) -> int:
     """
     argv = list(sys.argv if args is None else ["estimator", *args])
     _parse(argv)  # --help, or an error for stray non-ROS arguments
+    use_dds_profile()  # before the first participant is created
     rclpy.init(args=argv)
     # Imported after init so that ``--ros-args`` errors surface first and fast.
     from importance_node.ros.node import EstimatorNode

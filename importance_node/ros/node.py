@@ -240,9 +240,13 @@ class EstimatorNode(Node):
         frame, objects = prepared.ego_frame, prepared.tick.objects
         outputs = [(self._pub_objects, object_importance_array_from_result(result, objects,
                                                                             frame))]  # fmt: skip
-        if settings.publish_markers:
+        # Markers and the plan are for viewers: built only while someone listens (a marker
+        # array of 64 objects costs about as much as the estimator).
+        markers = settings.publish_markers and self._pub_markers.get_subscription_count() > 0
+        if markers:
             outputs.append((self._pub_markers, marker_array_from_result(result, objects, frame)))
-        outputs.append((self._pub_plan, ego_plan_path(result, frame)))
+        if self._pub_plan.get_subscription_count() > 0:
+            outputs.append((self._pub_plan, ego_plan_path(result, frame)))
         stages["outputs"] = (time.perf_counter() - clock) * 1e3
         clock = time.perf_counter()
         for publisher, msg in outputs:
@@ -250,7 +254,7 @@ class EstimatorNode(Node):
         stages["publish"] = (time.perf_counter() - clock) * 1e3
         now_ros = self.get_clock().now().nanoseconds
         with self._lock:
-            self._markers_shown = self._markers_shown or settings.publish_markers
+            self._markers_shown = self._markers_shown or markers
             self._frame = frame
             self._assembler.ticked()
             self._lidar.nonfinite_points += prepared.nonfinite_points
