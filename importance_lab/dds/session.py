@@ -192,12 +192,14 @@ class Session:
         return path.read_text(errors="replace") if path.exists() else ""
 
     def wait(self, condition: Callable[[], bool], timeout: float, what: str,
-             may_exit: Sequence[str] = ("player",)) -> None:  # fmt: skip
-        """Poll ``condition`` until true; a child outside ``may_exit`` exiting is an error."""
+             may_exit: Sequence[str] = ()) -> None:  # fmt: skip
+        """Poll ``condition`` until true; a child exiting is an error, except players
+        (``player*``, ``<scene>.player*``, which end by design) and ``may_exit``."""
         deadline = time.monotonic() + timeout
         while not condition():
             for name, proc in self.procs.items():
-                if proc.poll() is not None and name not in may_exit:
+                player = name.rsplit(".", 1)[-1].startswith("player")
+                if proc.poll() is not None and not player and name not in may_exit:
                     raise SessionError(f"{name} exited with {proc.returncode} while {what}")
             if time.monotonic() > deadline:
                 raise SessionError(f"timed out after {timeout:.0f} s {what}")
@@ -206,7 +208,7 @@ class Session:
     def play(self, cmd: Sequence[str], timeout: float = 3600.0, name: str = "player") -> None:
         """Run the player to its end; raises when it fails."""
         proc = self.start(name, cmd)
-        self.wait(lambda: proc.poll() is not None, timeout, "playing", may_exit=(name,))
+        self.wait(lambda: proc.poll() is not None, timeout, "playing")
         if proc.returncode != 0:
             raise SessionError(f"{name} exited with {proc.returncode}: {self.log(name)[-2000:]}")
 
@@ -226,8 +228,12 @@ class Session:
 
     def close(self) -> dict[str, int]:
         """Stop every child still running, players first; exit codes by name."""
-        roles = {"player": 0, "node": 1}  # names may carry a prefix: "<scene>.player"
-        order = sorted(self.procs, key=lambda n: roles.get(n.rsplit(".", 1)[-1], 2))
+
+        def rank(name: str) -> int:  # names may carry a prefix: "<scene>.player"
+            role = name.rsplit(".", 1)[-1]
+            return 0 if role.startswith("player") else 1 if role == "node" else 2
+
+        order = sorted(self.procs, key=rank)
         codes = {name: self.stop(name) for name in order}
         for handle in self._handles:
             handle.close()

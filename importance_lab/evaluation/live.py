@@ -81,8 +81,7 @@ def run_scene(
         session.play(play_command(bag, rate, clock=False, topics=topics),
                      name=f"{bag.name}.player")  # fmt: skip
         what = f"waiting for the node's result at the annotation stamp {last_stamp_ns}"
-        session.wait(lambda: monitor.seen(last_stamp_ns), 30.0, what,
-                     may_exit=(f"{bag.name}.player",))  # fmt: skip
+        session.wait(lambda: monitor.seen(last_stamp_ns), 30.0, what)
         time.sleep(0.3)  # the recorder got the same sample; let it write it
     finally:
         codes = session.close()
