@@ -219,3 +219,14 @@ def test_large_jump_back_resets_instead_of_rejecting(harness: Harness) -> None:
     assert harness.wait_output(replayed) is not None
     status = harness.wait_status(": tick", "jumped back")
     assert status is not None and status.level == DiagnosticStatus.OK
+
+
+def test_stale_lidar_is_reported_after_one_period_plus_the_tolerance(harness: Harness) -> None:
+    stamp = harness.next_stamp()
+    harness.send(stamp)
+    assert harness.wait_output(stamp) is not None
+    # lidar.rate 2 Hz, sync.tolerance 0.05 s: stale beyond 0.55 s, not after stale_timeout.
+    status = harness.wait_status(": tick", "lidar silent for", timeout=3.0)
+    assert status is not None and status.level == DiagnosticStatus.ERROR
+    assert "(stale, > 0.550 s)" in status.message, status.message
+    _resumes(harness)
