@@ -15,6 +15,7 @@ from msg_adapters.pointcloud import (
     CloudFormatError,
     pointcloud2_from_points,
     points_from_pointcloud2,
+    read_points,
 )
 
 CODES = {"f4": 7, "f8": 8, "u1": 2, "u2": 4, "i4": 5, "u4": 6}
@@ -158,3 +159,19 @@ def test_short_row_step_is_rejected() -> None:
     msg.row_step = 10
     with pytest.raises(CloudFormatError, match="row_step"):
         points_from_pointcloud2(msg)
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        [("x", "f4"), ("y", "f4"), ("z", "f4"), ("intensity", "f4")],  # packed: one gather
+        [("x", "f4"), ("y", "f4"), ("z", "f4"), ("pad", "u2"), ("intensity", "u2")],
+    ],
+)
+def test_nonfinite_points_are_dropped_and_counted(spec: list[tuple[str, str]]) -> None:
+    pts = XYZI.copy()
+    pts[1, 0], pts[4, 2] = np.nan, np.inf
+    points, dropped = read_points(cloud_from_struct(structured(pts, spec)))
+    assert dropped == 2 and points.shape == (5, 4)
+    np.testing.assert_array_equal(points[:, :3], np.delete(XYZI, [1, 4], axis=0)[:, :3])
+    assert read_points(cloud_from_struct(structured(XYZI, spec)))[1] == 0
