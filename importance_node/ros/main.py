@@ -89,6 +89,11 @@ def main(args: list[str] | None = None) -> int:
     except ValueError as err:  # invalid parameters: a clear message, no traceback
         print(f"estimator: invalid parameters: {err}", file=sys.stderr)
         return 2
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM arrived while the node was starting: rclpy shut the context down
+        # under its constructor (an RCLError from creating the next entity): a clean stop.
     finally:
         if node is not None:
             node.destroy_node()

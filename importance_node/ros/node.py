@@ -22,6 +22,7 @@ message is counted as ticked, rejected, skipped or still waiting.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from typing import Any
@@ -52,6 +53,7 @@ from importance_node.ros.diagnostics import (
     tick_status,
 )
 from importance_node.ros.parameters import declare_all
+from importance_node.ros.raw import RawMessage, decoded
 from importance_node.ros.warmup import warmed_up
 from msg_adapters.detections import get_adapter
 from msg_adapters.importance import (
@@ -111,8 +113,12 @@ class EstimatorNode(Node):
         objects_type = get_adapter(s.detections_type).message_class()
         # The cloud arrives serialised so that its deserialisation is measured.
         self.create_subscription(PointCloud2, s.lidar_topic, self._on_lidar, qos.SENSOR, raw=True)
-        self.create_subscription(Odometry, s.odometry_topic, self._on_odometry, qos.SENSOR_DEEP)
-        self.create_subscription(objects_type, s.objects_topic, self._on_objects, qos.SENSOR_DEEP)
+        # Odometry and objects stay serialised until a sweep is paired with them (raw.py).
+        self._types = {"odometry": Odometry, "objects": objects_type}
+        self.create_subscription(Odometry, s.odometry_topic, self._on_odometry, qos.SENSOR_DEEP,
+                                 raw=True)  # fmt: skip
+        self.create_subscription(objects_type, s.objects_topic, self._on_objects,
+                                 qos.SENSOR_DEEP, raw=True)  # fmt: skip
         if s.route_topic:
             self.create_subscription(Path, s.route_topic, self._on_route, qos.LATCHED)
         self._pub_objects = self.create_publisher(ObjectImportanceArray, "~/objects", qos.OUTPUT)
@@ -170,16 +176,23 @@ class EstimatorNode(Node):
                 self._ticks.stale = ""
                 self._lock.notify_all()
 
-    def _on_stamped(self, name: str, msg: Any) -> None:
+    def _on_stamped(self, name: str, raw: bytes) -> None:
+        try:
+            msg = RawMessage(raw, self._types[name])
+        except ValueError as err:
+            with self._lock:
+                self._stats[name].arrived(self._now_s(), None)
+                self._stats[name].reject(f"cannot deserialise: {err}")
+            return
         with self._lock:
             if self._assembler.add(name, msg, self._now_s()):
                 self._lock.notify_all()
 
-    def _on_odometry(self, msg: Odometry) -> None:
-        self._on_stamped("odometry", msg)
+    def _on_odometry(self, raw: bytes) -> None:
+        self._on_stamped("odometry", raw)
 
-    def _on_objects(self, msg: Any) -> None:
-        self._on_stamped("objects", msg)
+    def _on_objects(self, raw: bytes) -> None:
+        self._on_stamped("objects", raw)
 
     def _on_route(self, msg: Path) -> None:
         with self._lock:
@@ -218,11 +231,27 @@ class EstimatorNode(Node):
                     return
                 self.get_logger().error(f"tick failed: {type(err).__name__}: {err}")
 
+    @staticmethod
+    def _decoded(synced: Synced) -> Synced:
+        """The synced set with odometry and objects deserialised.
+
+        :raises InvalidInputError: for bytes that do not deserialise.
+        """
+        try:
+            return dataclasses.replace(
+                synced, odometry=decoded(synced.odometry), objects=decoded(synced.objects)
+            )
+        except Exception as err:  # rclpy raises its own error types for malformed CDR
+            raise InvalidInputError(f"cannot deserialise: {type(err).__name__}: {err}") from err
+
     def _tick(self, synced: Synced, settings: Any) -> None:
         stages = {"decode": synced.sweep.decode_ms}
         clock = time.perf_counter()
         stages["wait"] = (self._now_s() - synced.sweep.arrival_s) * 1e3
         try:
+            synced = self._decoded(synced)
+            stages["decode"] += (time.perf_counter() - clock) * 1e3
+            clock = time.perf_counter()
             prepared = assemble(synced, settings.tick)
             stages["adapters"] = (time.perf_counter() - clock) * 1e3
             clock = time.perf_counter()
