@@ -9,7 +9,7 @@ from pathlib import Path
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.utilities import remove_ros_args, try_shutdown
+from rclpy.utilities import ok, remove_ros_args, try_shutdown
 
 DESCRIPTION = """\
 Live object importance: one estimator tick per LiDAR sweep.
@@ -90,7 +90,7 @@ def main(args: list[str] | None = None) -> int:
         print(f"estimator: invalid parameters: {err}", file=sys.stderr)
         return 2
     except Exception:
-        if rclpy.ok():
+        if ok():
             raise
         # SIGINT/SIGTERM arrived while the node was starting: rclpy shut the context down
         # under its constructor (an RCLError from creating the next entity): a clean stop.
