@@ -113,6 +113,11 @@ class RigidTransform:
     def apply(self, points: npt.ArrayLike) -> FloatArray:
         """Transform (N, 3) points; returns float64 (N, 3)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if np.array_equal(self.rotation, np.eye(3)):
+            # Exactly ``pts @ I + t``, without a (N, 3) x (3, 3) matmul: for a LiDAR cloud
+            # that product took tens of ms (a BLAS call per cloud on a busy machine).
+            shifted: FloatArray = pts + self.translation
+            return shifted
         result: FloatArray = pts @ self.rotation.T + self.translation
         return result
 

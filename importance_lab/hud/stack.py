@@ -8,54 +8,26 @@ from __future__ import annotations
 
 import socket
 import subprocess
-import sys
 import time
 import urllib.error
 import urllib.request
 from pathlib import Path
-from typing import IO
 
-from importance_lab.evaluation.live import LiveRunError, _start, _stop
+from importance_lab.dds.session import Session, tool_command
+from importance_lab.evaluation.live import LiveRunError
 
 ROOT = Path(__file__).resolve().parents[2]
-BIN = Path(sys.executable).parent
 CONFIG = ROOT / "config"
 READY_TIMEOUT_S = 30.0
 
 
-class Stack:
-    """Named child processes with their logs; :meth:`close` stops them in reverse order."""
+class Stack(Session):
+    """A :class:`~importance_lab.dds.session.Session` of this package's executables."""
 
-    def __init__(self, logs: Path) -> None:
-        self.logs = logs
-        logs.mkdir(parents=True, exist_ok=True)
-        self.procs: dict[str, subprocess.Popen[bytes]] = {}
-        self._handles: list[IO[bytes]] = []
-
-    def start(self, name: str, module: str, args: list[str]) -> subprocess.Popen[bytes]:
+    def start_tool(self, name: str, module: str, args: list[str]) -> subprocess.Popen[bytes]:
         """Run the console script ``name`` of this environment (what ``make env`` installs:
         ``estimator``, ``alert``, ``hud``), else ``python -m module``."""
-        exe = BIN / name
-        cmd = [str(exe)] if exe.is_file() else [sys.executable, "-m", module]
-        proc, handle = _start([*cmd, *args], self.logs / f"{name}.log")
-        self.procs[name] = proc
-        self._handles.append(handle)
-        return proc
-
-    def stop(self, name: str) -> None:
-        proc = self.procs.pop(name, None)
-        if proc is not None:
-            _stop(proc, name)
-
-    def log(self, name: str) -> str:
-        path = self.logs / f"{name}.log"
-        return path.read_text(errors="replace") if path.exists() else ""
-
-    def close(self) -> None:
-        for name in reversed(list(self.procs)):
-            self.stop(name)
-        for handle in self._handles:
-            handle.close()
+        return self.start(name, [*tool_command(name, module), *args])
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -76,18 +48,18 @@ def ros_params(files: list[Path], overrides: dict[str, object]) -> list[str]:
 def start_estimator(stack: Stack, params: list[Path] | None = None) -> None:
     files = params if params is not None else [CONFIG / "estimator.yaml",
                                                CONFIG / "calibration.yaml"]  # fmt: skip
-    stack.start("estimator", "importance_node.ros.main", ros_params(files, {}))
+    stack.start_tool("estimator", "importance_node.ros.main", ros_params(files, {}))
 
 
 def start_alert(stack: Stack, overrides: dict[str, object] | None = None) -> None:
-    stack.start("alert", "importance_node.ros.alert_node",
+    stack.start_tool("alert", "importance_node.ros.alert_node",
                 ros_params([CONFIG / "alert.yaml"], overrides or {}))  # fmt: skip
 
 
 def start_hud(stack: Stack, port: int, overrides: dict[str, object] | None = None) -> str:
     """Start the HUD node on ``port``; returns its URL once the page is served."""
     params = ros_params([CONFIG / "hud.yaml"], {"port": port, **(overrides or {})})
-    stack.start("hud", "importance_node.ros.hud_node", params)
+    stack.start_tool("hud", "importance_node.ros.hud_node", params)
     url = f"http://127.0.0.1:{port}/"
     wait_for_page(url, stack, "hud")
     return url

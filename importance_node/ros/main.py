@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import rclpy
-from rclpy.executors import (
-    ExternalShutdownException,
-    MultiThreadedExecutor,
-    SingleThreadedExecutor,
-)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args, try_shutdown
+from rclpy.utilities import ok, remove_ros_args, try_shutdown
 
 DESCRIPTION = """\
 Live object importance: one estimator tick per LiDAR sweep.
@@ -34,6 +32,30 @@ every parameter, its unit and default: config/estimator.yaml (share/importance_n
 """
 
 
+DDS_PROFILE = "fastdds_large_samples.xml"
+
+
+def dds_profile() -> Path | None:
+    """The package's Fast DDS profile for large clouds (source tree or colcon share)."""
+    candidates = [Path(__file__).resolve().parents[2] / "config" / DDS_PROFILE]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("importance_node")) / "config"
+                          / DDS_PROFILE)  # fmt: skip
+    except Exception:  # not installed with colcon: the source tree's copy
+        pass
+    return next((p for p in candidates if p.is_file()), None)
+
+
+def use_dds_profile() -> None:
+    """Point Fast DDS at :func:`dds_profile` unless the user chose a profile or another RMW."""
+    rmw = os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    profile = dds_profile()
+    if rmw == "rmw_fastrtps_cpp" and profile is not None:
+        os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profile))
+
+
 def _parse(argv: list[str], prog: str, description: str, epilog: str) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog=prog,
@@ -50,23 +72,25 @@ def run_node(
     epilog: str,
     make_node: Callable[[], Node],
     args: list[str] | None = None,
-    threads: int = 1,
 ) -> int:
     """Parse ``--help``, init rclpy, spin ``make_node()`` until Ctrl-C or shutdown.
 
     ``make_node`` is called after ``rclpy.init`` (so it may import heavy modules then).
 
-        :return: 0 on a normal stop, 2 when the parameters are invalid at start, 1 when the
+    :return: 0 on a normal stop, 2 when the parameters are invalid at start, 1 when the
         node cannot start (an OSError such as a port in use).
     """
     argv = list(sys.argv if args is None else [prog, *args])
     _parse(argv, prog, description, epilog)  # --help, or an error for stray non-ROS arguments
+    use_dds_profile()  # before the first participant is created
     rclpy.init(args=argv)
     node = None
     try:
         node = make_node()
-        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else (
-            SingleThreadedExecutor())  # fmt: skip
+        # A node that needs more than short callbacks runs that work in a thread of its own
+        # (the estimator's tick, see node.py): the MultiThreadedExecutor's main loop busy-waits
+        # re-submitting queued callbacks while they wait for the GIL.
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -77,6 +101,11 @@ def run_node(
     except OSError as err:  # e.g. the HUD's port is taken
         print(f"{prog}: {err}", file=sys.stderr)
         return 1
+    except Exception:
+        if ok():
+            raise
+        # SIGINT/SIGTERM arrived while the node was starting: rclpy shut the context down
+        # under its constructor (an RCLError from creating the next entity): a clean stop.
     finally:
         if node is not None:
             node.destroy_node()
@@ -96,7 +125,7 @@ def main(args: list[str] | None = None) -> int:
 
     :return: 0 on a normal stop, 2 when the parameters are invalid at start.
     """
-    return run_node("estimator", DESCRIPTION, EPILOG, _estimator, args, threads=3)
+    return run_node("estimator", DESCRIPTION, EPILOG, _estimator, args)
 
 
 if __name__ == "__main__":
