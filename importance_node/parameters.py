@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from importance_node.core.config import EstimatorConfig
+from importance_node.package_files import config_file
 from importance_node.params_file import read_params
 from msg_adapters.detections import adapter_names
 from msg_adapters.frames import RigidTransform
@@ -95,9 +96,8 @@ CALIBRATED_KEYS = (
     "estimator.normalization.perturbation_min",
     "estimator.normalization.perturbation_max",
 )
-PACKAGE = "importance_node"
+
 DEFAULT_NODE_NAME = "importance_estimator"
-_SOURCE_CALIBRATION = Path(__file__).resolve().parent.parent / "config" / "calibration.yaml"
 POSITIVE = ("lidar.rate", "sync.tolerance", "sync.max_wait", "sync.time_jump_reset",
             "stale_timeout", "diagnostics_period")  # fmt: skip
 
@@ -146,17 +146,8 @@ class Calibration:
 
 
 def installed_calibration() -> Path | None:
-    """``share/importance_node/config/calibration.yaml`` of the ament index, else the
-    source tree's ``config/calibration.yaml``; ``None`` when neither exists."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        share = Path(get_package_share_directory(PACKAGE)) / "config" / "calibration.yaml"
-        if share.is_file():
-            return share
-    except (ImportError, LookupError, OSError, ValueError):
-        pass  # no ament index (plain venv): fall back to the source tree
-    return _SOURCE_CALIBRATION if _SOURCE_CALIBRATION.is_file() else None
+    """The installed (else the source tree's) ``config/calibration.yaml``, or ``None``."""
+    return config_file("calibration.yaml")
 
 
 def load_calibration(setting: str, node: str = DEFAULT_NODE_NAME) -> Calibration:

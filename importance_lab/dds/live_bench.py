@@ -41,7 +41,7 @@ from importance_lab.dds.session import (
     estimator_command,
     play_command,
 )
-from importance_node.ros.main import use_dds_profile
+from importance_node.package_files import use_dds_profile
 
 NODE_ARGS = ("-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.5")
 STAGES = ("decode", "wait", "adapters", "estimator", "outputs", "publish")

@@ -169,7 +169,7 @@ class Session:
     """Child processes of one DDS run (see the module docstring); a context manager."""
 
     def __init__(self, logs: Path, env: dict[str, str] | None = None) -> None:
-        from importance_node.ros.main import use_dds_profile
+        from importance_node.package_files import use_dds_profile
 
         self.logs = Path(logs)
         self.logs.mkdir(parents=True, exist_ok=True)

@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Callable
-from pathlib import Path
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import ok, remove_ros_args, try_shutdown
+
+from importance_node.package_files import use_dds_profile
 
 DESCRIPTION = """\
 Live object importance: one estimator tick per LiDAR sweep.
@@ -30,30 +30,6 @@ ROS arguments go after --ros-args, e.g.
   estimator --ros-args --params-file config/estimator.yaml -p use_sim_time:=true
 every parameter, its unit and default: config/estimator.yaml (share/importance_node/config)
 """
-
-
-DDS_PROFILE = "fastdds_large_samples.xml"
-
-
-def dds_profile() -> Path | None:
-    """The package's Fast DDS profile for large clouds (source tree or colcon share)."""
-    candidates = [Path(__file__).resolve().parents[2] / "config" / DDS_PROFILE]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        candidates.append(Path(get_package_share_directory("importance_node")) / "config"
-                          / DDS_PROFILE)  # fmt: skip
-    except Exception:  # not installed with colcon: the source tree's copy
-        pass
-    return next((p for p in candidates if p.is_file()), None)
-
-
-def use_dds_profile() -> None:
-    """Point Fast DDS at :func:`dds_profile` unless the user chose a profile or another RMW."""
-    rmw = os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    profile = dds_profile()
-    if rmw == "rmw_fastrtps_cpp" and profile is not None:
-        os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profile))
 
 
 def _parse(argv: list[str], prog: str, description: str, epilog: str) -> argparse.Namespace:

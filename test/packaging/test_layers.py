@@ -157,17 +157,17 @@ def test_the_checker_sees_each_kind_of_violation(tmp_path: Path) -> None:
 WRAPPER = """
 import json, sys, threading, time
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from importance_node.ros import main
 
 spinning = threading.Event()
-original = MultiThreadedExecutor.spin
+original = SingleThreadedExecutor.spin
 
 def spin(self, *args, **kwargs):
     spinning.set()
     return original(self, *args, **kwargs)
 
-MultiThreadedExecutor.spin = spin
+SingleThreadedExecutor.spin = spin
 
 def report():
     if spinning.wait(120):
