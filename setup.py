@@ -16,7 +16,7 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
-    package_data={PACKAGE: ["py.typed"]},
+    package_data={PACKAGE: ["py.typed"], "importance_lab": ["scenes/ground_truth/*.yaml"]},
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="importance_node developers",

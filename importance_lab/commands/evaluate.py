@@ -12,8 +12,10 @@ import sys
 from pathlib import Path
 
 from importance_lab.evaluation.calibrate import overlap_warning
+from importance_lab.evaluation.labels import MixedLabelVersionsError
 from importance_lab.evaluation.params import NODE_NAME, node_values
 from importance_lab.evaluation.pipeline import (
+    Evaluation,
     evaluate_offline,
     evaluate_published,
     print_evaluation,
@@ -82,20 +84,13 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print("--jobs must be >= 1", file=sys.stderr)
         return 2
-    if args.published is not None:
-        evaluation = evaluate_published(args.paths, args.published, args.topic)
-    else:
-        try:
-            values = node_values(args.params_file, args.node_name)
-            config, settings = estimator_config(values), ReplaySettings.from_node(values)
-        except (OSError, ValueError) as err:
-            print(f"cannot use --params-file: {err}", file=sys.stderr)
-            return 2
-        variants = (FULL,) if args.no_ablations else VARIANTS
-        pictures = args.out is not None and not args.no_pictures
-        evaluation = evaluate_offline(
-            args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
-        )
+    try:
+        evaluation = _evaluate(args)
+    except MixedLabelVersionsError as err:
+        print(f"importance eval: error: {err}", file=sys.stderr)
+        return 2
+    if evaluation is None:
+        return 2
     print_evaluation(evaluation)
     for path in args.params_file or []:
         warning = overlap_warning(path, evaluation.scenes)
@@ -104,3 +99,21 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         print(f"report: {write_report(evaluation, args.out, args.paths).resolve()}")
     return evaluation.exit_code
+
+
+def _evaluate(args: argparse.Namespace) -> Evaluation | None:
+    if args.published is not None:
+        evaluation = evaluate_published(args.paths, args.published, args.topic)
+    else:
+        try:
+            values = node_values(args.params_file, args.node_name)
+            config, settings = estimator_config(values), ReplaySettings.from_node(values)
+        except (OSError, ValueError) as err:
+            print(f"cannot use --params-file: {err}", file=sys.stderr)
+            return None
+        variants = (FULL,) if args.no_ablations else VARIANTS
+        pictures = args.out is not None and not args.no_pictures
+        evaluation = evaluate_offline(
+            args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
+        )
+    return evaluation

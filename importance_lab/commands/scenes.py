@@ -1,4 +1,5 @@
-"""``importance scenes generate``: HOIST-like SUMO scenes recorded as labelled bags."""
+"""``importance scenes generate|stats|relabel|fit-panel``: HOIST-like SUMO scenes recorded
+as labelled bags, their label statistics next to HOIST's, and the label panel's fit."""
 
 from __future__ import annotations
 
@@ -19,6 +20,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     net.add_argument("--grid", action="store_true", help="netgenerate grid (default)")
     net.add_argument("--spider", action="store_true", help="netgenerate spider network")
     net.add_argument("--random", action="store_true", help="netgenerate random network")
+    net.add_argument("--city", action="store_true", help="the bundled OSM-style old-town network")
+    net.add_argument("--osm", type=Path, help="an OpenStreetMap .osm file (netconvert)")
     gen.add_argument("--net-size", type=int, default=4, help="grid junctions per side etc.")
     gen.add_argument("--net-spacing", type=float, default=110.0, help="edge length [m]")
     gen.add_argument("--net-lanes", type=int, default=2, help="lanes per direction")
@@ -49,20 +52,87 @@ def register(parser: argparse.ArgumentParser) -> None:
     gen.add_argument("--clips-per-episode", type=int, default=3)
     gen.add_argument("--max-cf-objects", type=int, default=12)
     gen.add_argument("--min-hits", type=int, default=5, help="LiDAR hits for a detection")
+    gen.add_argument("--panel", type=Path, help=PANEL_HELP)
     gen.set_defaults(func=run)
-    stats = sub.add_parser("stats", help="label distribution of a generated folder")
-    stats.add_argument("folder", type=Path, help="folder with index.csv and labels")
+    stats = sub.add_parser(
+        "stats", help="important objects per scene next to HOIST's, and panel agreement"
+    )
+    stats.add_argument("folders", nargs="+", type=Path, help="folders with index.csv")
+    stats.add_argument("--panel", type=Path, help=PANEL_HELP)
     stats.set_defaults(func=run_stats)
+    rel = sub.add_parser("relabel", help="recompute labels from the features with a panel")
+    rel.add_argument("folders", nargs="+", type=Path)
+    rel.add_argument("--panel", type=Path, help=PANEL_HELP)
+    rel.set_defaults(func=run_relabel)
+    fit = sub.add_parser(
+        "fit-panel", help="fit the panel to HOIST's statistics on generated folders"
+    )
+    fit.add_argument("folders", nargs="+", type=Path, help="fitting folders (one per network)")
+    fit.add_argument("--out", type=Path, required=True, help="panel YAML to write")
+    fit.add_argument("--trials", type=int, default=1500)
+    fit.add_argument("--refine", type=int, default=1500)
+    fit.add_argument("--seed", type=int, default=0)
+    fit.set_defaults(func=run_fit)
+
+
+PANEL_HELP = "panel YAML (default: the fitted label-version-2 panel shipped with the package)"
+
+
+def _panel(path: Path | None):  # type: ignore[no-untyped-def]
+    from importance_lab.scenes.ground_truth.panel import default_panel, load_panel
+
+    return default_panel() if path is None else load_panel(path)
 
 
 def run_stats(args: argparse.Namespace) -> int:
-    from importance_lab.scenes.index import summarize
+    from importance_lab.scenes.stats import report
 
     try:
-        print(summarize(args.folder))
+        print(report(args.folders, _panel(args.panel)))
     except (OSError, ValueError, KeyError) as exc:
         print(f"importance scenes stats: error: {exc}", file=sys.stderr)
         return 2
+    return 0
+
+
+def run_relabel(args: argparse.Namespace) -> int:
+    from importance_lab.scenes.relabel import relabel
+
+    try:
+        panel = _panel(args.panel)
+        for folder in args.folders:
+            print(f"{folder}: {relabel(folder, panel)} scene(s) relabelled")
+    except (OSError, ValueError, KeyError) as exc:
+        print(f"importance scenes relabel: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    from importance_lab.scenes.ground_truth.fit import fit_panel
+    from importance_lab.scenes.ground_truth.panel import FeatureTable
+    from importance_lab.scenes.index import write_text_atomic
+    from importance_lab.scenes.stats import load_features
+
+    try:
+        groups = {str(f): FeatureTable(load_features([f])) for f in args.folders}
+        groups = {k: v for k, v in groups.items() if len(v)}
+        panel, scores = fit_panel(groups, args.trials, args.refine, args.seed)
+    except (OSError, ValueError, KeyError) as exc:
+        print(f"importance scenes fit-panel: error: {exc}", file=sys.stderr)
+        return 2
+    for s in scores:
+        bins = " / ".join(f"{b:.1f}" for b in s.bins)
+        print(f"{s.name}: {bins} %, mean {s.mean:.2f}, pedestrians {s.pedestrian_share:.1f} %")
+    sets = " ".join(str(f) for f in args.folders)
+    cmd = f"importance scenes fit-panel {sets} --seed {args.seed} --trials {args.trials}"
+    provenance = (
+        f"fitted to HOIST's per-clip statistics only (never to an estimator score) by: {cmd}"
+    )
+    from dataclasses import replace
+
+    write_text_atomic(args.out, replace(panel, provenance=provenance).to_yaml())
+    print(f"wrote {args.out}")
     return 0
 
 
@@ -74,9 +144,11 @@ def run(args: argparse.Namespace) -> int:
     from importance_lab.scenes.sim import SceneError
 
     kind = "spider" if args.spider else "random" if args.random else "grid"
+    kind = "city" if args.city else kind
     try:
         network = NetworkOptions(
             net_file=args.net,
+            osm_file=args.osm,
             kind=kind,
             size=args.net_size,
             spacing=args.net_spacing,
@@ -116,6 +188,7 @@ def run(args: argparse.Namespace) -> int:
             demand,
             lidar,
             settings,
+            _panel(args.panel),
             log=lambda line: print(line, flush=True),
         )
     except (NetworkError, SceneError, ValueError, FileExistsError) as exc:

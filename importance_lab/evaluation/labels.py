@@ -1,9 +1,12 @@
 """Labels files beside the bags, their validation, and the paper's label rule.
 
 A bag ``bags/<scene>/`` has its labels in ``bags/<scene>.labels.csv``: header exactly
-``scene,annotation_stamp_ns,object_id,class,marks,annotators``, one row per labelled
-object. ``marks`` is how many of the ``annotators`` (N, the same for every row of a scene)
-marked the object important.
+``scene,annotation_stamp_ns,object_id,class,marks,annotators,label_version``, one row per
+labelled object. ``marks`` is how many of the ``annotators`` (N, the same for every row of
+a scene) marked the object important; ``label_version`` names the labelling definition
+(1: the first SUMO panel, 2: the panel fitted to HOIST's statistics; a file without the
+column is version 1). Sets of different versions are never mixed in one evaluation or
+calibration (:func:`check_label_versions`).
 
 Label rule (``get_consensus_score.py``): important if ``marks >= floor(0.6 N)``, not
 important if ``marks <= floor(0.2 N)``, otherwise ignored (dropped from every list).
@@ -19,7 +22,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-HEADER = ("scene", "annotation_stamp_ns", "object_id", "class", "marks", "annotators")
+LEGACY_HEADER = ("scene", "annotation_stamp_ns", "object_id", "class", "marks", "annotators")
+HEADER = (*LEGACY_HEADER, "label_version")
 CLASSES = ("vehicle", "pedestrian", "cyclist", "unknown")
 LABELS_SUFFIX = ".labels.csv"
 
@@ -52,6 +56,10 @@ class DuplicateObjectError(LabelsError):
     """The same object labelled twice at the same annotation frame."""
 
 
+class MixedLabelVersionsError(LabelsError):
+    """Rows of one file, or the files of one evaluation, have different label versions."""
+
+
 @dataclass(frozen=True)
 class LabelRow:
     """One labelled object.
@@ -61,6 +69,7 @@ class LabelRow:
     :param object_class: one of :data:`CLASSES`.
     :param marks: annotators who marked it important (0..annotators).
     :param annotators: N annotators of the scene (>= 1).
+    :param label_version: the labelling definition (1 when the file has no such column).
     """
 
     scene: str
@@ -69,6 +78,7 @@ class LabelRow:
     object_class: str
     marks: int
     annotators: int
+    label_version: int = 1
 
     @property
     def label(self) -> int | None:
@@ -83,6 +93,10 @@ class SceneLabels:
     path: Path
     scene: str
     rows: tuple[LabelRow, ...]
+
+    @property
+    def label_version(self) -> int:
+        return self.rows[0].label_version
 
     @property
     def stamps(self) -> tuple[int, ...]:
@@ -125,10 +139,11 @@ def _int_cell(path: Path, line: int, name: str, text: str, minimum: int) -> int:
     return value
 
 
-def _parse_row(path: Path, line: int, cells: list[str]) -> LabelRow:
-    if len(cells) != len(HEADER):
-        raise BadValueError(f"{path}:{line}: {len(cells)} cells, expected {len(HEADER)}")
-    scene, stamp, object_id, object_class, marks, annotators = (c.strip() for c in cells)
+def _parse_row(path: Path, line: int, cells: list[str], width: int) -> LabelRow:
+    if len(cells) != width:
+        raise BadValueError(f"{path}:{line}: {len(cells)} cells, expected {width}")
+    scene, stamp, object_id, object_class, marks, annotators = (c.strip() for c in cells[:6])
+    version = cells[6].strip() if width > 6 else "1"
     if not scene or not object_id:
         raise BadValueError(f"{path}:{line}: empty scene or object_id")
     if object_class not in CLASSES:
@@ -140,6 +155,7 @@ def _parse_row(path: Path, line: int, cells: list[str]) -> LabelRow:
         object_class=object_class,
         marks=_int_cell(path, line, "marks", marks, 0),
         annotators=_int_cell(path, line, "annotators", annotators, 1),
+        label_version=_int_cell(path, line, "label_version", version, 1),
     )
     if row.marks > row.annotators:
         raise MarksExceedAnnotatorsError(
@@ -160,6 +176,9 @@ def _check_scene(path: Path, rows: list[LabelRow], expected_scene: str | None) -
     counts = sorted({r.annotators for r in rows})
     if len(counts) != 1:
         raise MixedAnnotatorsError(f"{path}: rows disagree on the number of annotators {counts}")
+    versions = sorted({r.label_version for r in rows})
+    if len(versions) != 1:
+        raise MixedLabelVersionsError(f"{path}: rows mix label versions {versions}")
     seen: set[tuple[int, str]] = set()
     for r in rows:
         key = (r.annotation_stamp_ns, r.object_id)
@@ -182,16 +201,46 @@ def read_labels(path: Path, expected_scene: str | None = None) -> SceneLabels:
     with path.open(newline="") as f:
         reader = csv.reader(f)
         header = next(reader, None)
-        if header is None or tuple(h.strip() for h in header) != HEADER:
+        names = tuple(h.strip() for h in header) if header is not None else ()
+        if names not in (HEADER, LEGACY_HEADER):
             raise MissingColumnsError(
                 f"{path}: header {header} is not {','.join(HEADER)}"
-                + (f" (missing {sorted(set(HEADER) - set(header))})" if header else "")
+                + (f" (missing {sorted(set(LEGACY_HEADER) - set(names))})" if header else "")
             )
-        rows = [_parse_row(path, i, cells) for i, cells in enumerate(reader, 2) if cells]
+        rows = [
+            _parse_row(path, i, cells, len(names)) for i, cells in enumerate(reader, 2) if cells
+        ]
     if not rows:
         raise BadValueError(f"{path}: no labelled objects")
     scene = _check_scene(path, rows, expected_scene)
     return SceneLabels(path=path, scene=scene, rows=tuple(rows))
+
+
+def check_label_versions(paths: list[Path]) -> int | None:
+    """The one label version of these labels files; files that cannot be read are left to
+    the caller (they fail there with their own error).
+
+    :returns: the version, or None when no file could be read.
+    :raises MixedLabelVersionsError: naming the files of each version when they differ.
+    """
+    by_version: dict[int, list[Path]] = {}
+    for path in paths:
+        try:
+            labels = read_labels(path)
+        except (OSError, LabelsError):
+            continue
+        by_version.setdefault(labels.label_version, []).append(path)
+    if len(by_version) > 1:
+        parts = []
+        for version, files in sorted(by_version.items()):
+            shown = ", ".join(str(f) for f in files[:3])
+            more = f" and {len(files) - 3} more" if len(files) > 3 else ""
+            parts.append(f"version {version}: {len(files)} file(s) ({shown}{more})")
+        raise MixedLabelVersionsError(
+            "labels of different versions cannot be evaluated or calibrated together: "
+            + "; ".join(parts)
+        )
+    return next(iter(by_version), None)
 
 
 def write_labels(path: Path, rows: list[LabelRow]) -> None:
@@ -208,5 +257,6 @@ def write_labels(path: Path, rows: list[LabelRow]) -> None:
                     r.object_class,
                     r.marks,
                     r.annotators,
+                    r.label_version,
                 ]
             )

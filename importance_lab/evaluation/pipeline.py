@@ -15,7 +15,7 @@ from typing import TextIO
 
 from importance_lab.evaluation.birdseye import SceneFrame, draw_scene
 from importance_lab.evaluation.errors import BagReadError
-from importance_lab.evaluation.labels import SceneLabels
+from importance_lab.evaluation.labels import SceneLabels, check_label_versions, labels_path_for
 from importance_lab.evaluation.methods import ObjectRecord
 from importance_lab.evaluation.published import read_published
 from importance_lab.evaluation.records import scene_records
@@ -64,7 +64,9 @@ def evaluate_offline(
     """Replay every bag under ``paths`` once per variant and build the tables.
 
     :param cache: folder of cached per-scene records (see :mod:`.cache`); None = off.
+    :raises MixedLabelVersionsError: when the bags' labels have different versions.
     """
+    check_label_versions([labels_path_for(b) for b in find_bags(paths)])
     flat = config.to_flat()
     replay_settings = settings or ReplaySettings.from_node()
     jobs = [
@@ -90,6 +92,7 @@ def evaluate_published(
     """Score what the node published for each labelled bag (its recording)."""
     stream = stream or sys.stderr
     bags = find_bags(paths)
+    check_label_versions([labels_path_for(b) for b in bags])
     records: list[ObjectRecord] = []
     failures: list[str] = []
     scenes: list[str] = []

@@ -108,16 +108,19 @@ def build_demand(
         sidewalks or footpaths); those are left out.
     :raises NetworkError: when the network gives no route for cars.
     """
+    net = Path(net).resolve()  # randomTrips runs in the work folder
     vtypes = write_vtypes(workdir / "vtypes.add.xml")
     routes, missing = [], []
     for k, (type_id, density) in enumerate(options.densities().items()):
         if density <= 0.0:
             continue
-        out = _random_trips(net, vtypes, type_id, density, options.end, seed * 10 + k, workdir)
+        out, why = _random_trips(
+            net, vtypes, type_id, density, options.end, seed * 10 + k, workdir
+        )
         if out is not None:
             routes.append(out)
         elif type_id == "car":
-            raise NetworkError(f"network {net} gives no car route (randomTrips found none)")
+            raise NetworkError(f"network {net} gives no car route: {why}")
         else:
             missing.append(type_id)
     return routes, missing
@@ -125,7 +128,8 @@ def build_demand(
 
 def _random_trips(
     net: Path, vtypes: Path, type_id: str, density: float, end: float, seed: int, workdir: Path
-) -> Path | None:
+) -> tuple[Path | None, str]:
+    """Routes of one type, or None and what was tried and what went wrong."""
     t = ACTOR_TYPES[type_id]
     routes = workdir / f"{type_id}.rou.xml"
     script = Path(sumo.SUMO_HOME) / "tools" / "randomTrips.py"
@@ -139,7 +143,11 @@ def _random_trips(
         attrs = f'type="{type_id}" departLane="best" departSpeed="max"'
         cmd += ["--edge-permission", t.vclass, "--trip-attributes", attrs, "--validate"]
     result = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=workdir)
+    tried = f"tried `{' '.join(cmd[1:])}` in {workdir}"
     if result.returncode != 0 or not routes.exists():
-        return None
+        err = (result.stderr.strip() or result.stdout.strip())[-400:]
+        return None, f"randomTrips failed (exit {result.returncode}): {err}; {tried}"
     text = routes.read_text()
-    return routes if ("<vehicle" in text or "<person" in text) else None
+    if "<vehicle" in text or "<person" in text:
+        return routes, ""
+    return None, f"randomTrips wrote no {type_id} route (edges too short or unconnected?); {tried}"

@@ -10,6 +10,7 @@ the sensor window; there the state is saved and labelled (:mod:`labels`,
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import tempfile
@@ -32,12 +33,13 @@ from importance_lab.scenes.episode import (
     route_near,
     steps,
 )
-from importance_lab.scenes.ground_truth import annotators as ann
-from importance_lab.scenes.ground_truth.annotators import DEFAULT_ANNOTATORS, Annotator
+from importance_lab.scenes.ground_truth import features as gtf
+from importance_lab.scenes.ground_truth.panel import Panel, default_panel
 from importance_lab.scenes.ground_truth.rollouts import Tracked, all_rollouts
 from importance_lab.scenes.index import (
     LabelRow,
     SceneRecord,
+    features_path,
     index_csv,
     label_class,
     labels_csv,
@@ -52,26 +54,49 @@ from importance_lab.scenes.sim import ActorState, SceneError
 __all__ = ["SceneSettings", "generate_scenes", "label_frame"]
 
 
-def label_frame(
-    state: Path,
-    ego: ActorState,
-    actors: Sequence[ActorState],
-    settings: SceneSettings,
-    annotators: Sequence[Annotator],
-) -> dict[str, int]:
-    """Mark counts of every object within the label radius of the ego at a saved state."""
+def frame_features(
+    state: Path, ego: ActorState, actors: Sequence[ActorState], settings: SceneSettings
+) -> gtf.SceneFeatures:
+    """Ground-truth features (keyed by SUMO id) of every object within the label radius.
+
+    The rollouts and TraCI reads happen here, once per scene; marks come from a panel.
+    """
     near = sorted(
         (a for a in actors if math.hypot(a.x - ego.x, a.y - ego.y) <= settings.label_radius),
         key=lambda a: (math.hypot(a.x - ego.x, a.y - ego.y), a.sumo_id),
     )
     tracked = [Tracked(a) for a in near]
     cf_ids = {a.sumo_id for a in near[: settings.max_cf_objects]}
-    factual, cfs, mismatch = all_rollouts(state, tracked, cf_ids, steps(settings.horizon_s))
+    seen: dict[str, object] = {}
+
+    def at_frame() -> None:
+        seen["situation"] = gtf.read_situation(ego, near)
+        seen["accel"] = gtf.ego_acceleration()
+
+    factual, cfs, mismatch = all_rollouts(
+        state, tracked, cf_ids, steps(settings.horizon_s), at_frame
+    )
     if mismatch > 0.0:
         raise SceneError(f"two restorations of {state.name} differ by {mismatch:.3g} m")
-    sizes = {a.sumo_id: (a.length, a.width) for a in near}
-    evidence = ann.gather(factual, cfs, sizes, (ego.length, ego.width))
-    return ann.mark_counts(evidence, annotators)
+    objs = gtf.rollout_features(factual, cfs, near, ego, settings.horizon_s)
+    situation = seen["situation"]
+    assert isinstance(situation, dict)
+    for sid, f in objs.items():
+        f.situation = situation.get(sid, {})
+    accel = seen["accel"]
+    assert isinstance(accel, float)
+    return gtf.SceneFeatures(state.stem, settings.horizon_s, ego.speed, accel, objs)
+
+
+def label_frame(
+    state: Path,
+    ego: ActorState,
+    actors: Sequence[ActorState],
+    settings: SceneSettings,
+    panel: Panel | None = None,
+) -> dict[str, int]:
+    """Mark counts (by SUMO id) of every object within the label radius at a saved state."""
+    return (panel or default_panel()).mark_counts(frame_features(state, ego, actors, settings))
 
 
 def _write_scene(
@@ -83,9 +108,9 @@ def _write_scene(
     marks: dict[str, int],
     lidar: LidarModel,
     settings: SceneSettings,
-    n_annotators: int,
+    panel: Panel,
     seed: int,
-) -> tuple[list[LabelRow], list[int]]:
+) -> tuple[list[LabelRow], dict[str, int]]:
     sids = sorted({a.sumo_id for f in frames for a in f.actors})
     ids = {sid: i + 1 for i, sid in enumerate(sids)}
     rng = np.random.default_rng(np.random.SeedSequence([seed, ep.index, k]))
@@ -95,10 +120,12 @@ def _write_scene(
     kinds = {a.sumo_id: a.kind for a in frames[-1].actors}
     stamp = frames[-1].stamp_ns
     rows = [
-        LabelRow(name, stamp, str(ids[sid]), label_class(kinds[sid]), m, n_annotators)
+        LabelRow(
+            name, stamp, str(ids[sid]), label_class(kinds[sid]), m, panel.n, panel.label_version
+        )
         for sid, m in sorted(marks.items(), key=lambda kv: ids[kv[0]])
     ]
-    return rows, [ids[s] for s in sids]
+    return rows, ids
 
 
 def generate_scenes(
@@ -109,7 +136,7 @@ def generate_scenes(
     demand: DemandOptions | None = None,
     lidar: LidarConfig | None = None,
     settings: SceneSettings | None = None,
-    annotators: Sequence[Annotator] = DEFAULT_ANNOTATORS,
+    panel: Panel | None = None,
     log: Callable[[str], None] = print,
 ) -> list[SceneRecord]:
     """Generate up to ``count`` scenes into ``out_dir`` (bags, labels, ``index.csv``).
@@ -124,8 +151,7 @@ def generate_scenes(
     settings, model = settings or SceneSettings(), LidarModel(lidar or LidarConfig())
     if count < 1:
         raise ValueError("count must be >= 1")
-    if len(annotators) < 5:
-        raise ValueError("at least 5 annotators are needed")
+    panel = panel or default_panel()
     out_dir = Path(out_dir)
     records: list[SceneRecord] = []
     # A folder that already holds scenes gets more: its index is kept and extended.
@@ -166,7 +192,7 @@ def generate_scenes(
                             network,
                             model,
                             settings,
-                            annotators,
+                            panel,
                             seed,
                             work,
                         )
@@ -202,7 +228,7 @@ def _make_scene(
     network: NetworkOptions,
     model: LidarModel,
     settings: SceneSettings,
-    annotators: Sequence[Annotator],
+    panel: Panel,
     seed: int,
     work: Path,
 ) -> SceneRecord | None:
@@ -211,16 +237,25 @@ def _make_scene(
     state = work / f"{name}.state.xml"
     frames = clip_frames(ep, k, settings, state)
     last = frames[-1]
-    marks = label_frame(state, last.ego, last.actors, settings, annotators)
-    if not marks:
+    feats = frame_features(state, last.ego, last.actors, settings)
+    if not feats.objects:
         return None
-    rows, _ = _write_scene(name, out, ep, k, frames, marks, model, settings, len(annotators), seed)
+    marks = panel.mark_counts(feats)
+    rows, ids = _write_scene(name, out, ep, k, frames, marks, model, settings, panel, seed)
+    feats.scene = name
+    feats.objects = {
+        str(ids[sid]): f for sid, f in sorted(feats.objects.items(), key=lambda kv: ids[kv[0]])
+    }
     try:
+        write_text_atomic(
+            features_path(out, name), json.dumps(feats.to_json(), separators=(",", ":"))
+        )
         write_text_atomic(out / f"{name}.labels.csv", labels_csv(rows))
     except BaseException:
         shutil.rmtree(out / name, ignore_errors=True)
+        features_path(out, name).unlink(missing_ok=True)
         raise
-    n_ann = len(annotators)
+    n_ann = panel.n
     classes = [r.object_class for r in rows]
     cfg = model.config
     return SceneRecord(
@@ -239,6 +274,7 @@ def _make_scene(
         important=sum(r.marks >= math.floor(0.6 * n_ann) for r in rows),
         unimportant=sum(r.marks <= math.floor(0.2 * n_ann) for r in rows),
         annotators=n_ann,
+        label_version=panel.label_version,
         lidar_channels=cfg.channels,
         lidar_azimuth_steps=cfg.azimuth_steps,
     )

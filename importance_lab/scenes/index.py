@@ -1,8 +1,11 @@
 """Label files and the scene index, written atomically (temp file + rename).
 
 Labels (``<scene>.labels.csv`` beside the bag folder ``<scene>/``), header exactly
-``scene,annotation_stamp_ns,object_id,class,marks,annotators``; class in
-{vehicle, pedestrian, cyclist, unknown}. Index (``index.csv``): one row per scene.
+``scene,annotation_stamp_ns,object_id,class,marks,annotators,label_version``; class in
+{vehicle, pedestrian, cyclist, unknown}. Files of label version 1 (before the panel of
+:mod:`importance_lab.scenes.ground_truth.panel`) have no ``label_version`` column and are
+read as version 1. Ground-truth features: ``<scene>.gt.json``. Index (``index.csv``): one
+row per scene, with its label version.
 """
 
 from __future__ import annotations
@@ -14,7 +17,9 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-LABEL_HEADER = ("scene", "annotation_stamp_ns", "object_id", "class", "marks", "annotators")
+LEGACY_HEADER = ("scene", "annotation_stamp_ns", "object_id", "class", "marks", "annotators")
+LABEL_HEADER = (*LEGACY_HEADER, "label_version")
+FEATURES_SUFFIX = ".gt.json"
 # Detection3D class id -> label class
 LABEL_CLASS = {
     "car": "vehicle",
@@ -34,6 +39,7 @@ class LabelRow:
     object_class: str
     marks: int
     annotators: int
+    label_version: int = 1
 
 
 @dataclass(frozen=True)
@@ -57,6 +63,7 @@ class SceneRecord:
     annotators: int
     lidar_channels: int
     lidar_azimuth_steps: int
+    label_version: int = 1
 
 
 def write_text_atomic(path: Path, text: str) -> None:
@@ -69,14 +76,20 @@ def write_text_atomic(path: Path, text: str) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def features_path(folder: Path, scene: str) -> Path:
+    """``folder/<scene>.gt.json``: the scene's raw ground-truth features."""
+    return Path(folder) / f"{scene}{FEATURES_SUFFIX}"
+
+
 def labels_csv(rows: Sequence[LabelRow]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(LABEL_HEADER)
     for r in rows:
         w.writerow(
-            [r.scene, r.annotation_stamp_ns, r.object_id, r.object_class, r.marks, r.annotators]
-        )
+            [r.scene, r.annotation_stamp_ns, r.object_id, r.object_class, r.marks, r.annotators,
+             r.label_version]
+        )  # fmt: skip
     return buf.getvalue()
 
 
@@ -88,13 +101,16 @@ def read_labels(path: Path) -> list[LabelRow]:
     with path.open(newline="") as f:
         reader = csv.reader(f)
         header = tuple(next(reader, ()))
-        if header != LABEL_HEADER:
+        if header not in (LABEL_HEADER, LEGACY_HEADER):
             raise ValueError(f"{path}: header {header} is not {LABEL_HEADER}")
         rows = []
         for n, row in enumerate(reader, start=2):
-            if len(row) != len(LABEL_HEADER):
-                raise ValueError(f"{path}:{n}: expected {len(LABEL_HEADER)} columns")
-            rows.append(LabelRow(row[0], int(row[1]), row[2], row[3], int(row[4]), int(row[5])))
+            if len(row) != len(header):
+                raise ValueError(f"{path}:{n}: expected {len(header)} columns")
+            version = int(row[6]) if len(row) > 6 else 1
+            rows.append(
+                LabelRow(row[0], int(row[1]), row[2], row[3], int(row[4]), int(row[5]), version)
+            )
     return rows
 
 
@@ -115,6 +131,8 @@ def read_index(path: Path) -> list[SceneRecord]:
         for row in csv.DictReader(f):
             kw: dict[str, object] = {}
             for fld in fields(SceneRecord):
+                if fld.name not in row and fld.name == "label_version":
+                    continue  # an index of label version 1
                 value = row[fld.name]
                 kw[fld.name] = (
                     int(value)
@@ -129,36 +147,3 @@ def read_index(path: Path) -> list[SceneRecord]:
 
 def label_class(kind: str) -> str:
     return LABEL_CLASS.get(kind, "unknown")
-
-
-def summarize(folder: Path) -> str:
-    """Label distribution of a scene folder: share important per class and per manoeuvre.
-
-    Uses the paper's rule: important if marks >= floor(0.6 N), unimportant if
-    marks <= floor(0.2 N), ignored in between.
-    """
-    records = read_index(folder / "index.csv")
-    by_class: dict[str, list[int]] = {}
-    by_maneuver: dict[str, list[int]] = {}
-    for rec in records:
-        for row in read_labels(folder / f"{rec.scene}.labels.csv"):
-            n = row.annotators
-            verdict = 0 if row.marks >= n * 6 // 10 else 1 if row.marks <= n * 2 // 10 else 2
-            for key, table in ((row.object_class, by_class), (rec.maneuver, by_maneuver)):
-                table.setdefault(key, [0, 0, 0])[verdict] += 1
-    lines = [
-        f"{len(records)} scenes",
-        "group: important / unimportant / ignored (share important)",
-    ]
-    total = [0, 0, 0]
-    for title, table in (("class", by_class), ("maneuver", by_maneuver)):
-        for key in sorted(table):
-            imp, unimp, ign = table[key]
-            share = imp / max(imp + unimp + ign, 1)
-            lines.append(f"{title} {key}: {imp} / {unimp} / {ign} ({share:.0%})")
-    for counts in by_class.values():
-        total = [a + b for a, b in zip(total, counts, strict=True)]
-    lines.append(
-        f"all: {total[0]} / {total[1]} / {total[2]} ({total[0] / max(sum(total), 1):.0%})"
-    )
-    return "\n".join(lines)

@@ -16,7 +16,13 @@ from pathlib import Path
 
 import sumo
 
-KINDS = ("grid", "spider", "random")
+KINDS = ("grid", "spider", "random", "city")
+# The OSM-style old town shipped with the package (tools/make_city_osm.py wrote it).
+CITY_OSM = Path(__file__).with_name("networks") / "old_town.osm"
+# A given or imported network larger than this square [m] is cropped to its central
+# square: the simulation's cost grows with the traffic on the whole network, and only the
+# ego's surroundings matter (a whole city costs 10x a grid scene uncropped).
+CROP_M = 1200.0
 
 
 class NetworkError(ValueError):
@@ -28,21 +34,30 @@ class NetworkOptions:
     """Which network to use.
 
     :param net_file: an existing SUMO network; when set, ``kind`` is ignored.
-    :param kind: ``grid``, ``spider`` or ``random`` for a ``netgenerate`` network.
+    :param osm_file: an OpenStreetMap file imported with ``netconvert`` (sidewalks,
+        crossings and signals as tagged or guessed); when set, ``kind`` is ignored.
+    :param kind: ``grid``, ``spider`` or ``random`` for a ``netgenerate`` network;
+        ``city`` for the bundled OSM-style old town (:data:`CITY_OSM`).
     :param size: grid: junctions per side; spider: arms; random: iterations / 10.
     :param spacing: grid edge length, spider ring spacing, random mean edge length [m].
     :param lanes: lanes per direction on generated roads.
     :param speed: speed limit of generated roads [m/s].
+    :param crop_m: a given or imported network wider or taller than this [m] is cropped
+        to its central square of that size (0: never crop).
     """
 
     net_file: Path | None = None
     kind: str = "grid"
+    osm_file: Path | None = None
+    crop_m: float = CROP_M
     size: int = 4
     spacing: float = 110.0
     lanes: int = 2
     speed: float = 13.89
 
     def __post_init__(self) -> None:
+        if self.net_file is not None and self.osm_file is not None:
+            raise NetworkError("give either a network file or an OSM file, not both")
         if self.net_file is None and self.kind not in KINDS:
             raise NetworkError(f"network kind must be one of {KINDS}, got {self.kind!r}")
         if self.size < 2 or self.spacing < 20.0 or not 1 <= self.lanes <= 4:
@@ -54,6 +69,10 @@ class NetworkOptions:
         """Short text for the scene index."""
         if self.net_file is not None:
             return Path(self.net_file).name
+        if self.osm_file is not None:
+            return f"osm:{Path(self.osm_file).name}"
+        if self.kind == "city":
+            return f"osm:{CITY_OSM.name}"
         return f"{self.kind}{self.size}x{self.spacing:g}m{self.lanes}l"
 
 
@@ -74,8 +93,13 @@ def prepare_network(options: NetworkOptions, workdir: Path, seed: int) -> Path:
     :raises NetworkError: missing or malformed file, or ``netgenerate`` failing.
     """
     if options.net_file is not None:
-        check_network(Path(options.net_file))
-        return Path(options.net_file)
+        # absolute: the SUMO tools run with the work folder as their current directory
+        net = Path(options.net_file).expanduser().resolve()
+        check_network(net)
+        return crop_network(net, workdir, options.crop_m)
+    if options.osm_file is not None or options.kind == "city":
+        osm = Path(options.osm_file or CITY_OSM).expanduser().resolve()
+        return crop_network(import_osm(osm, workdir, seed), workdir, options.crop_m)
     out = workdir / f"{options.kind}.net.xml"
     cmd = [sumo_binary("netgenerate"), *_kind_args(options), "--seed", str(seed)]
     cmd += ["--default.lanenumber", str(options.lanes), "--default.speed", str(options.speed)]
@@ -84,6 +108,61 @@ def prepare_network(options: NetworkOptions, workdir: Path, seed: int) -> Path:
     result = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if result.returncode != 0 or not out.exists():
         raise NetworkError(f"netgenerate failed: {result.stderr.strip() or result.stdout}")
+    check_network(out)
+    return out
+
+
+def _boundary(net: Path) -> tuple[float, float, float, float]:
+    """``convBoundary`` of a network: x_min, y_min, x_max, y_max [m]."""
+    for _, elem in ET.iterparse(net, events=("start",)):
+        if elem.tag == "location":
+            x0, y0, x1, y1 = (float(v) for v in elem.get("convBoundary", "0,0,0,0").split(","))
+            return x0, y0, x1, y1
+    raise NetworkError(f"network file {net} has no <location> element")
+
+
+def crop_network(net: Path, workdir: Path, size: float) -> Path:
+    """``net`` itself, or its central ``size`` x ``size`` square (largest connected part,
+    coordinates kept) when it is larger.
+
+    :raises NetworkError: when netconvert fails.
+    """
+    x0, y0, x1, y1 = _boundary(net)
+    if size <= 0.0 or max(x1 - x0, y1 - y0) <= size:
+        return net
+    cx, cy, h = 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * size
+    out = workdir / f"{net.stem.removesuffix('.net')}.cropped.net.xml"
+    box = f"{cx - h:.2f},{cy - h:.2f},{cx + h:.2f},{cy + h:.2f}"
+    cmd = [sumo_binary("netconvert"), "--sumo-net-file", str(net), "--keep-edges.in-boundary",
+           box, "--keep-edges.components", "1", "--offset.disable-normalization",
+           "--output-file", str(out)]  # fmt: skip
+    result = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if result.returncode != 0 or not out.exists():
+        raise NetworkError(f"netconvert could not crop {net}: {result.stderr.strip()[-500:]}")
+    check_network(out)
+    return out
+
+
+def import_osm(osm: Path, workdir: Path, seed: int) -> Path:
+    """Import an OpenStreetMap file with ``netconvert`` the way SUMO's OSM wizard does
+    for a city: sidewalks from the OSM tags, guessed crossings, signals where tagged,
+    joined junction clusters, only the largest connected part kept.
+
+    :raises NetworkError: when the file is missing or netconvert fails.
+    """
+    if not osm.is_file():
+        raise NetworkError(f"OSM file {osm} does not exist")
+    types = Path(sumo.SUMO_HOME) / "data" / "typemap"
+    out = workdir / f"{osm.stem}.net.xml"
+    cmd = [sumo_binary("netconvert"), "--osm-files", str(osm), "--type-files",
+           f"{types / 'osmNetconvert.typ.xml'},{types / 'osmNetconvertUrbanDe.typ.xml'}",
+           "--osm.sidewalks", "--crossings.guess", "--tls.guess-signals", "--tls.join",
+           "--junctions.join", "--geometry.remove", "--roundabouts.guess", "--no-turnarounds",
+           "--keep-edges.components", "1", "--seed", str(seed),
+           "--output-file", str(out)]  # fmt: skip
+    result = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if result.returncode != 0 or not out.exists():
+        raise NetworkError(f"netconvert could not import {osm}: {result.stderr.strip()[-500:]}")
     check_network(out)
     return out
 

@@ -24,6 +24,8 @@ from importance_lab.scenes.network import sumo_binary
 
 STEP_S = 0.05  # simulation step [s]; 20 Hz like the CARLA bridge's synchronous tick
 EGO_ID = "ego"
+JAM_REMOVE_S = 90.0
+MAX_DEPART_DELAY_S = 60.0
 
 
 class SceneError(RuntimeError):
@@ -98,7 +100,12 @@ def start(
         cmd += ["-a", ",".join(str(a) for a in additional)]
     cmd += ["--seed", str(seed), "--no-step-log", "--no-warnings", "--duration-log.disable"]
     # Conflicts are measured by the labeller, so overlapping vehicles must not be teleported.
-    cmd += ["--collision.action", "none", "--time-to-teleport", "-1"]
+    # A vehicle stuck for 90 s (a gridlock: IDM without dawdling deadlocks at some
+    # junctions, most on irregular city networks) is removed instead, and one that cannot
+    # enter the network within 60 s is dropped: otherwise jams and insertion backlogs
+    # grow for the whole episode and every step (rollouts included) gets slower.
+    cmd += ["--collision.action", "none", "--time-to-teleport", str(JAM_REMOVE_S)]
+    cmd += ["--time-to-teleport.remove", "--max-depart-delay", str(MAX_DEPART_DELAY_S)]
     cmd += ["--default.carfollowmodel", "IDM", "--default.speeddev", "0"]
     # Saved states must hold the RNGs, the pedestrians and full-precision positions (the
     # default 2 decimals make a restored run drift by millimetres, growing chaotically);

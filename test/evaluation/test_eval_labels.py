@@ -40,7 +40,7 @@ def _write(tmp_path: Path, lines: list[str], name: str = "s1") -> Path:
 
 
 def test_reads_good_file(tmp_path):
-    path = _write(tmp_path, [",".join(lb.HEADER), *GOOD_ROWS])
+    path = _write(tmp_path, [",".join(lb.LEGACY_HEADER), *GOOD_ROWS])
     scene = lb.read_labels(path, expected_scene="s1")
     assert scene.scene == "s1"
     assert scene.stamps == (100,)
@@ -56,22 +56,34 @@ def test_reads_good_file(tmp_path):
             lb.MissingColumnsError,
             "annotation_stamp_ns",
         ),
-        ([",".join(lb.HEADER), "s1,100,7,vehicle,four,5"], lb.BadValueError, ":2: marks"),
-        ([",".join(lb.HEADER), "s1,100,7,truck,1,5"], lb.BadValueError, "class 'truck'"),
-        ([",".join(lb.HEADER), "s1,-5,7,vehicle,1,5"], lb.BadValueError, "annotation_stamp_ns"),
-        ([",".join(lb.HEADER), "s1,100,7,vehicle,6,5"], lb.MarksExceedAnnotatorsError, "6 marks"),
+        ([",".join(lb.LEGACY_HEADER), "s1,100,7,vehicle,four,5"], lb.BadValueError, ":2: marks"),
+        ([",".join(lb.LEGACY_HEADER), "s1,100,7,truck,1,5"], lb.BadValueError, "class 'truck'"),
         (
-            [",".join(lb.HEADER), GOOD_ROWS[0], "s1,100,8,vehicle,1,6"],
+            [",".join(lb.LEGACY_HEADER), "s1,-5,7,vehicle,1,5"],
+            lb.BadValueError,
+            "annotation_stamp_ns",
+        ),
+        (
+            [",".join(lb.LEGACY_HEADER), "s1,100,7,vehicle,6,5"],
+            lb.MarksExceedAnnotatorsError,
+            "6 marks",
+        ),
+        (
+            [",".join(lb.LEGACY_HEADER), GOOD_ROWS[0], "s1,100,8,vehicle,1,6"],
             lb.MixedAnnotatorsError,
             "[5, 6]",
         ),
         (
-            [",".join(lb.HEADER), GOOD_ROWS[0], "s2,100,8,vehicle,1,5"],
+            [",".join(lb.LEGACY_HEADER), GOOD_ROWS[0], "s2,100,8,vehicle,1,5"],
             lb.SceneMismatchError,
             "2 scenes",
         ),
-        ([",".join(lb.HEADER), GOOD_ROWS[0], GOOD_ROWS[0]], lb.DuplicateObjectError, "twice"),
-        ([",".join(lb.HEADER)], lb.BadValueError, "no labelled objects"),
+        (
+            [",".join(lb.LEGACY_HEADER), GOOD_ROWS[0], GOOD_ROWS[0]],
+            lb.DuplicateObjectError,
+            "twice",
+        ),
+        ([",".join(lb.LEGACY_HEADER)], lb.BadValueError, "no labelled objects"),
     ],
 )
 def test_broken_files_raise_named_errors(tmp_path, lines, error, words):
@@ -83,7 +95,7 @@ def test_broken_files_raise_named_errors(tmp_path, lines, error, words):
 
 
 def test_labels_for_another_bag(tmp_path):
-    path = _write(tmp_path, [",".join(lb.HEADER), *GOOD_ROWS])
+    path = _write(tmp_path, [",".join(lb.LEGACY_HEADER), *GOOD_ROWS])
     with pytest.raises(lb.SceneMismatchError, match="bag is 'other'"):
         lb.read_labels(path, expected_scene="other")
 
@@ -93,3 +105,27 @@ def test_write_read_round_trip(tmp_path):
     path = tmp_path / "s1.labels.csv"
     lb.write_labels(path, rows)
     assert lb.read_labels(path).rows == tuple(rows)
+
+
+def test_label_version_column_and_legacy_files(tmp_path):
+    legacy = lb.read_labels(_write(tmp_path, [",".join(lb.LEGACY_HEADER), *GOOD_ROWS]))
+    assert legacy.label_version == 1
+    v2 = _write(tmp_path, [",".join(lb.HEADER), *(r + ",2" for r in GOOD_ROWS)], "s2")
+    v2.write_text(v2.read_text().replace("s1,", "s2,"))
+    assert lb.read_labels(v2).label_version == 2
+    mixed = _write(
+        tmp_path, [",".join(lb.HEADER), "s3,1,7,vehicle,4,5,2", "s3,1,8,vehicle,4,5,1"], "s3"
+    )
+    with pytest.raises(lb.MixedLabelVersionsError, match=r"\[1, 2\]"):
+        lb.read_labels(mixed)
+
+
+def test_sets_of_different_label_versions_are_refused_naming_the_files(tmp_path):
+    old = _write(tmp_path, [",".join(lb.LEGACY_HEADER), *GOOD_ROWS])
+    new = tmp_path / "s2.labels.csv"
+    lb.write_labels(new, [lb.LabelRow("s2", 5, "3", "vehicle", 1, 9, 2)])
+    assert lb.check_label_versions([new]) == 2
+    with pytest.raises(lb.MixedLabelVersionsError) as info:
+        lb.check_label_versions([old, new])
+    assert "version 1: 1 file(s)" in str(info.value) and str(old) in str(info.value)
+    assert "version 2: 1 file(s)" in str(info.value) and str(new) in str(info.value)

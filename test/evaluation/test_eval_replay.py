@@ -131,10 +131,10 @@ def test_unreadable_bag_is_named(tmp_path, capsys):
 def test_missing_object_and_bad_labels_are_named(scene_bag, tmp_path, capsys):
     missing = _copy_scene(scene_bag, tmp_path, "missing")
     path = labels_path_for(missing)
-    path.write_text(path.read_text() + f"missing,{5_900_000_000},999,vehicle,5,5\n")
+    path.write_text(path.read_text() + f"missing,{5_900_000_000},999,vehicle,5,5,1\n")
     broken = _copy_scene(scene_bag, tmp_path, "broken")
     labels_path_for(broken).write_text(
-        labels_path_for(broken).read_text().replace(",5\n", ",6\n", 1)
+        labels_path_for(broken).read_text().replace(",5,1\n", ",6,1\n", 1)
     )
     unlabelled = _copy_scene(scene_bag, tmp_path, "unlabelled")
     labels_path_for(unlabelled).unlink()
@@ -145,6 +145,22 @@ def test_missing_object_and_bad_labels_are_named(scene_bag, tmp_path, capsys):
     assert "MixedAnnotatorsError" in out and "broken.labels.csv" in out
     assert "LabelsMismatchError" in out and "unlabelled" in out
     assert "scenes evaluated: 0" in out
+
+
+def test_eval_and_calibrate_refuse_mixed_label_versions_naming_the_files(
+    scene_bag, tmp_path, capsys
+):
+    old = _copy_scene(scene_bag, tmp_path, "old")
+    new = _copy_scene(scene_bag, tmp_path, "new")
+    path = labels_path_for(new)
+    path.write_text(path.read_text().replace(",1\n", ",2\n"))
+    code = main(["eval", str(tmp_path), "--no-ablations", "-j", "1"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert str(labels_path_for(old)) in err and str(path) in err and "version 2" in err
+    code = main(["calibrate", str(tmp_path), "--out", str(tmp_path / "c.yaml"), "-j", "1"])
+    err = capsys.readouterr().err
+    assert code == 1 and str(path) in err and not (tmp_path / "c.yaml").exists()
 
 
 def test_cli_writes_report(scene_bag, tmp_path, capsys):

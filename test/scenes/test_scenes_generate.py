@@ -1,7 +1,9 @@
 """End-to-end scene generation with small settings: bags, labels, index, errors."""
 
+import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,9 +19,11 @@ from importance_lab.cli import main
 from importance_lab.scenes import bag_writer
 from importance_lab.scenes.demand import DemandOptions
 from importance_lab.scenes.generate import SceneSettings, generate_scenes
-from importance_lab.scenes.index import LABEL_HEADER, read_index, read_labels
+from importance_lab.scenes.ground_truth.panel import default_panel
+from importance_lab.scenes.index import LABEL_HEADER, features_path, read_index, read_labels
 from importance_lab.scenes.lidar import LidarConfig
 from importance_lab.scenes.network import NetworkError, NetworkOptions
+from importance_lab.scenes.relabel import relabel
 from importance_lab.scenes.sim import SceneError
 
 NETWORK = NetworkOptions(kind="grid", size=3, spacing=100.0, lanes=2)
@@ -171,9 +175,25 @@ def test_labels_and_index(scenes):
     rows = read_labels(out / f"{rec.scene}.labels.csv")
     assert rows and len(rows) == rec.labelled
     assert all(r.annotation_stamp_ns == rec.annotation_stamp_ns for r in rows)
-    assert all(r.annotators == 7 and 0 <= r.marks <= 7 for r in rows)
+    n = default_panel().n
+    assert all(r.annotators == n and 0 <= r.marks <= n and r.label_version == 2 for r in rows)
     assert {r.object_class for r in rows} <= {"vehicle", "pedestrian", "cyclist", "unknown"}
-    assert read_index(out / "index.csv") == records
+    assert read_index(out / "index.csv") == records and records[0].label_version == 2
+
+
+def test_features_are_saved_and_relabelling_reproduces_the_labels(scenes, tmp_path):
+    (out, records), _ = scenes
+    name = records[0].scene
+    feats = json.loads(features_path(out, name).read_text())
+    rows = read_labels(out / f"{name}.labels.csv")
+    assert set(feats["objects"]) == {r.object_id for r in rows}
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for f in ("index.csv", f"{name}.labels.csv", f"{name}.gt.json"):
+        shutil.copy(out / f, copy / f)
+    assert relabel(copy, default_panel()) == 1
+    for f in ("index.csv", f"{name}.labels.csv"):
+        assert (copy / f).read_text() == (out / f).read_text()
 
 
 def test_missing_and_malformed_network_clear_error_no_bag(tmp_path, capsys):
@@ -216,10 +236,10 @@ def test_failed_bag_write_leaves_nothing(tmp_path, monkeypatch, scenes):
 
 
 def test_stats_and_refusing_a_seed_already_in_the_folder(scenes, capsys):
-    (out, records), _ = scenes
-    assert main(["scenes", "stats", str(out)]) == 0
+    (out, _), _ = scenes
+    assert main(["scenes", "stats", str(out), str(out)]) == 0
     text = capsys.readouterr().out
-    assert "1 scenes" in text and f"maneuver {records[0].maneuver}" in text
+    assert "HOIST, human annotators" in text and f"| {out} |" in text and "| all |" in text
     before = sorted(p.name for p in out.iterdir())
     with pytest.raises(FileExistsError, match="seed 5"):
         _generate(out)
@@ -243,9 +263,9 @@ def test_odometry_twist_matches_the_pose_track(scenes):
     assert np.all(np.abs(step - speed[1:]) < 0.5)  # SUMO moves by the new speed each step
 
 
-def test_given_network_file_without_sidewalks(tmp_path):
-    """A user's .net.xml (here: no footpaths at all) is used as given; road-user types
-    it has no route for are left out with a note."""
+def test_given_network_file_without_sidewalks(tmp_path, monkeypatch):
+    """A user's .net.xml (here: no footpaths at all, given by a relative path) is used as
+    given; road-user types it has no route for are left out with a note."""
     import subprocess as sp
 
     from importance_lab.scenes.network import sumo_binary
@@ -272,9 +292,9 @@ def test_given_network_file_without_sidewalks(tmp_path):
     )
     notes: list[str] = []
     out = tmp_path / "out"
-    records = generate_scenes(
-        out, 3, 1, NetworkOptions(net_file=net), DEMAND, LIDAR, SETTINGS, log=notes.append
-    )
+    monkeypatch.chdir(tmp_path)  # randomTrips runs elsewhere: the path must still work
+    relative = NetworkOptions(net_file=Path("plain.net.xml"))
+    records = generate_scenes(out, 3, 1, relative, DEMAND, LIDAR, SETTINGS, log=notes.append)
     assert records and records[0].network == "plain.net.xml"
     assert any("no route for pedestrian" in n for n in notes)
     assert records[0].pedestrians == 0 and (out / records[0].scene / "metadata.yaml").exists()

@@ -8,9 +8,10 @@ import pytest
 
 from importance_lab.scenes import sim
 from importance_lab.scenes.demand import write_vtypes
-from importance_lab.scenes.generate import SceneSettings, label_frame
+from importance_lab.scenes.generate import SceneSettings, frame_features, label_frame
 from importance_lab.scenes.ground_truth import rollouts
-from importance_lab.scenes.ground_truth.annotators import DEFAULT_ANNOTATORS
+from importance_lab.scenes.ground_truth.features import FAR
+from importance_lab.scenes.ground_truth.panel import default_panel
 from importance_lab.scenes.network import NetworkOptions, prepare_network
 
 
@@ -54,12 +55,19 @@ def test_scripted_scene_layout(scripted):
     assert math.hypot(by_id["parked"].x - ego.x, by_id["parked"].y - ego.y) > 90.0
 
 
-def test_blocking_lead_marked_by_every_annotator_far_parked_car_by_none(scripted):
+def test_blocking_lead_features_and_marks_far_parked_car_none(scripted):
     state, ego, actors = scripted
     settings = SceneSettings(label_radius=150.0, objects_radius=150.0, horizon_s=6.0)
-    marks = label_frame(state, ego, actors, settings, DEFAULT_ANNOTATORS)
-    assert marks["lead"] == len(DEFAULT_ANNOTATORS)
+    feats = frame_features(state, ego, actors, settings)
+    lead, parked = feats.objects["lead"], feats.objects["parked"]
+    # SUMO's driver model follows the lead; removing it changes the ego's speed
+    assert 30.0 < lead.situation["leader_gap"] < 60.0 and parked.situation == {}
+    assert max(lead.cf["remove"][1]) > 3.0 and max(parked.cf["remove"][1]) == 0.0
+    assert min(lead.ttc["0.5"]) < 3.0 and min(parked.ttc["0"]) == FAR
+    marks = label_frame(state, ego, actors, settings)
+    assert marks == default_panel().mark_counts(feats)
     assert marks["parked"] == 0
+    assert marks["lead"] >= default_panel().important_threshold()
 
 
 def test_two_restorations_give_identical_futures(scripted):

@@ -5,21 +5,23 @@ import math
 import os
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
 
 from importance_lab.scenes import ego as ego_mod
-from importance_lab.scenes.ground_truth.annotators import (
-    DEFAULT_ANNOTATORS,
-    Annotator,
-    Conflict,
-    Evidence,
-    marks,
-    rect_gap,
-    ttc_series,
+from importance_lab.scenes.ground_truth.annotators import rect_gap, ttc_series
+from importance_lab.scenes.network import (
+    CITY_OSM,
+    NetworkError,
+    NetworkOptions,
+    _boundary,
+    check_network,
+    crop_network,
+    import_osm,
+    prepare_network,
 )
-from importance_lab.scenes.network import NetworkError, NetworkOptions, check_network
 from importance_lab.scenes.sim import STEP_S, sumo_yaw
 
 
@@ -48,28 +50,6 @@ def test_ttc_of_closing_and_of_parallel_traffic():
     assert ttc[0] == pytest.approx(1.6, abs=0.1)  # (20 - 4) m at 10 m/s
     beside = np.tile([0.0, 3.5, 0.0, 10.0], (steps, 1))  # same speed, next lane
     assert np.all(np.isinf(ttc_series(ego, beside, (4.0, 2.0), (4.0, 2.0))))
-
-
-def _evidence(pos_dev=0.0, speed_dev=0.0, gap=10.0, ttc=np.inf, at_s=1.0):
-    n = int(6.0 / STEP_S)
-    k = int(at_s / STEP_S)
-    pos, speed = np.zeros(n), np.zeros(n)
-    pos[k:], speed[k:] = pos_dev, speed_dev
-    g, t = np.full(n, 10.0), np.full(n, np.inf)
-    g[k:], t[k:] = gap, ttc
-    return Evidence([Conflict(g, t)], [(pos, speed)])
-
-
-def test_marks_follow_each_annotators_thresholds():
-    a = Annotator("x", horizon_s=3.0, gap_m=1.0, ttc_s=2.0, path_tol_m=1.0, speed_tol_mps=1.0)
-    assert not marks(a, _evidence())
-    assert marks(a, _evidence(pos_dev=1.5))
-    assert marks(a, _evidence(speed_dev=1.5))
-    assert marks(a, _evidence(gap=0.5))
-    assert marks(a, _evidence(ttc=1.5))
-    assert not marks(a, _evidence(gap=0.5, at_s=4.0))  # beyond the horizon
-    counts = [sum(marks(b, _evidence(gap=g)) for b in DEFAULT_ANNOTATORS) for g in (0.1, 1.1, 3)]
-    assert counts[0] == len(DEFAULT_ANNOTATORS) and 0 < counts[1] < counts[0] and counts[2] == 0
 
 
 def _log(speeds, yaws, lanes, edges, leader=math.inf, ped=False):
@@ -148,6 +128,42 @@ def test_clip_selection_does_not_depend_on_the_hash_seed():
         for h in range(1, 9)
     }
     assert len(outputs) == 1
+
+
+def test_city_network_imports_with_crossings_signals_and_irregular_geometry(tmp_path):
+    net = import_osm(CITY_OSM, tmp_path, 1)
+    text = net.read_text()
+    assert 'function="crossing"' in text and "<tlLogic" in text
+    angles = set()
+    for edge in ET.parse(net).getroot().iter("edge"):
+        if edge.get("function"):
+            continue
+        pts = [tuple(map(float, p.split(","))) for p in edge[0].get("shape").split()]
+        (x0, y0), (x1, y1) = pts[0], pts[-1]
+        angles.add(round(math.degrees(math.atan2(y1 - y0, x1 - x0)) % 180.0))
+    assert len(angles) > 20  # not a grid: streets run in many directions
+    lanes = {len([c for c in e if c.tag == "lane"]) for e in ET.parse(net).getroot().iter("edge")}
+    assert len(lanes) >= 3  # sidewalk + 1, 2 or more lanes
+
+
+def test_large_networks_are_cropped_to_their_centre(tmp_path):
+    net = prepare_network(NetworkOptions(kind="grid", size=5, spacing=100.0), tmp_path, 1)
+    assert crop_network(net, tmp_path, 1000.0) == net  # 400 m wide: kept
+    small = crop_network(net, tmp_path, 250.0)
+    assert small != net and _boundary(small) == _boundary(net)
+    check_network(small)
+
+    def shapes(path):
+        root = ET.parse(path).getroot()
+        return {e.get("id"): e[0].get("shape") for e in root.iter("edge") if not e.get("function")}
+
+    kept, full = shapes(small), shapes(net)
+    assert 0 < len(kept) < len(full)
+    # same coordinates, no re-centring (edges at the new fringe get shorter end shapes)
+    assert sum(full[k] == v for k, v in kept.items()) >= len(kept) // 3
+    for shape in kept.values():  # every kept edge reaches into the central square
+        pts = [tuple(map(float, p.split(","))) for p in shape.split()]
+        assert any(75.0 - 8 <= x <= 325.0 + 8 and 75.0 - 8 <= y <= 325.0 + 8 for x, y in pts)
 
 
 def test_ground_truth_code_does_not_import_the_estimator():

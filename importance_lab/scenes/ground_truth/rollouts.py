@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -77,8 +77,14 @@ class Tracked:
         return self.state.sumo_id
 
 
-def _row(state: ActorState) -> list[float]:
-    return [state.x, state.y, state.yaw, state.speed]
+def _fast_row(sid: str, is_person: bool, length: float) -> list[float]:
+    """``x, y, yaw, speed`` of the box centre with three TraCI reads (what
+    :func:`sim.actor_state` gives, without the values a rollout does not need)."""
+    domain = ts.person if is_person else ts.vehicle
+    x, y = domain.getPosition(sid)
+    yaw = sim.sumo_yaw(domain.getAngle(sid))
+    return [x - 0.5 * length * math.cos(yaw), y - 0.5 * length * math.sin(yaw), yaw,
+            domain.getSpeed(sid)]  # fmt: skip
 
 
 def roll(state_file: Path, variant: Variant, tracked: Sequence[Tracked], steps: int) -> Rollout:
@@ -87,6 +93,7 @@ def roll(state_file: Path, variant: Variant, tracked: Sequence[Tracked], steps: 
     if variant.name != "factual":
         _apply(variant)
     ego = np.full((steps, 4), np.nan)
+    ego_length = ts.vehicle.getLength(EGO_ID) if EGO_ID in ts.vehicle.getIDList() else 0.0
     objs = {t.sumo_id: np.full((steps, 4), np.nan) for t in tracked}
     persons = set(ts.person.getIDList())
     vehicles = set(ts.vehicle.getIDList())
@@ -101,10 +108,10 @@ def roll(state_file: Path, variant: Variant, tracked: Sequence[Tracked], steps: 
             # an id may have left the simulation since the id sets were refreshed
             if present:
                 with contextlib.suppress(ts.TraCIException):
-                    objs[sid][k] = _row(sim.actor_state(sid, t.state.is_person))
+                    objs[sid][k] = _fast_row(sid, t.state.is_person, t.state.length)
         if EGO_ID in vehicles:
             with contextlib.suppress(ts.TraCIException):
-                ego[k] = _row(sim.vehicle_state(EGO_ID))
+                ego[k] = _fast_row(EGO_ID, False, ego_length)
         if k % 20 == 19:  # arrivals are rare; refresh the id sets once a second
             persons = set(ts.person.getIDList())
             vehicles = set(ts.vehicle.getIDList())
@@ -195,7 +202,11 @@ def step_out(factual: Rollout, person: ActorState) -> Rollout | None:
 
 
 def all_rollouts(
-    state_file: Path, tracked: Sequence[Tracked], cf_ids: set[str], steps: int
+    state_file: Path,
+    tracked: Sequence[Tracked],
+    cf_ids: set[str],
+    steps: int,
+    at_frame: Callable[[], None] | None = None,
 ) -> tuple[Rollout, list[Rollout], float]:
     """The factual rollout and every counterfactual one for the saved state.
 
@@ -204,11 +215,15 @@ def all_rollouts(
 
     :param tracked: objects whose futures are followed in every rollout.
     :param cf_ids: ids of the objects that get their own counterfactuals.
+    :param at_frame: called once with the simulation restored at the saved state, before
+        any rollout (TraCI reads of the annotation frame).
     :returns: ``(factual, counterfactuals, mismatch)``: the factual rollout, the
         counterfactuals (each with ``baseline`` = the factual), and the largest position
         difference [m] between the two factual rollouts (0 when restorations agree).
     """
     sim.restore(state_file)
+    if at_frame is not None:
+        at_frame()
     plans: list[Variant] = ego_variants()
     for t in tracked:
         if t.sumo_id in cf_ids:

@@ -1,0 +1,275 @@
+"""The label-version-2 panel: virtual annotators of three kinds, each with its own thresholds.
+
+HOIST asked its annotators to mark the objects they would watch out for to drive the ego
+safely if they took control at the last frame. The panel models three kinds of people
+doing that, from the simulator's knowledge (:mod:`.features`), never from the
+estimator's:
+
+* **counterfactual** (``CounterfactualWatcher``): imagines, over a human-scale horizon,
+  what each object could do (vanish, brake hard, speed up, change lanes, step out) and
+  marks those whose action would make the ego drive differently (position or speed
+  beyond its tolerances); they watch at most ``top_k`` objects at once (the largest
+  effects) within ``radius_m``;
+* **situational** (``SituationalWatcher``): attends to what SUMO's driver model of the ego
+  attends to: its leader (within a time headway), a vehicle about to enter its lane,
+  junction foes arriving about when the ego does, pedestrians on crossings its route
+  crosses, and the follower while the ego brakes;
+* **risk** (``RiskWatcher``): marks objects whose footprint, grown by a safety buffer and
+  extrapolated at constant velocity and heading together with the ego's, comes within
+  ``ttc_s`` of a collision (reaction margin) or within ``gap_m`` in the factual future
+  up to ``look_s``.
+
+Marks per object = how many annotators mark it; the paper's rule then applies
+(important if marks >= floor(0.6 N), unimportant if marks <= floor(0.2 N)). Every
+annotator's marks are computed on a :class:`FeatureTable` (one row per object of any
+number of scenes) with numpy, so a panel can be evaluated on thousands of objects in
+milliseconds (used by the fit, :mod:`.fit`).
+
+This module must not import the estimator, planner or scoring packages.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from importance_lab.scenes.ground_truth.features import BIN_S, FAR, TTC_BUFFERS, SceneFeatures
+
+LABEL_VERSION = 2
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+CF_VARIANTS = ("remove", "brake", "speed_up", "lane_left", "lane_right", "step_out")
+SITUATION_KEYS = (
+    "leader_gap",
+    "follower_gap",
+    "merging_dist",
+    "junction_ego_dist",
+    "junction_foe_dist",
+    "junction_foe_speed",
+    "junction_ego_yields",
+    "crossing_ego_dist",
+)
+
+
+class FeatureTable:
+    """Features of many scenes as flat arrays: one row per labelled object."""
+
+    def __init__(self, scenes: Sequence[SceneFeatures]) -> None:
+        self.scenes = list(scenes)
+        rows = [(i, oid, f) for i, s in enumerate(self.scenes) for oid, f in s.objects.items()]
+        self.scene = np.array([r[0] for r in rows], dtype=np.int64)
+        self.ids = [r[1] for r in rows]
+        objs = [r[2] for r in rows]
+        n_bins = max((len(o.gap_factual) for o in objs), default=1)
+        m = len(objs)
+        self.n_bins = n_bins
+        self.person = np.array([o.object_class == "pedestrian" for o in objs], dtype=bool)
+        self.distance = np.array([o.distance for o in objs], dtype=np.float64)
+        self.cf_pos = np.zeros((m, len(CF_VARIANTS), n_bins))
+        self.cf_speed = np.zeros((m, len(CF_VARIANTS), n_bins))
+        self.gap_f = np.full((m, n_bins), FAR)
+        self.gap_cf = np.full((m, n_bins), FAR)
+        self.ttc = np.full((m, len(TTC_BUFFERS), n_bins), FAR)
+        self.sit = {k: np.full(m, FAR) for k in SITUATION_KEYS}
+        for j, o in enumerate(objs):
+            for v, (pos, speed) in o.cf.items():
+                self.cf_pos[j, CF_VARIANTS.index(v), : len(pos)] = pos
+                self.cf_speed[j, CF_VARIANTS.index(v), : len(speed)] = speed
+            self.gap_f[j, : len(o.gap_factual)] = o.gap_factual
+            self.gap_cf[j, : len(o.gap_cf)] = o.gap_cf
+            for b, buf in enumerate(TTC_BUFFERS):
+                series = o.ttc.get(f"{buf:g}", [])
+                self.ttc[j, b, : len(series)] = series
+            for key, value in o.situation.items():
+                if key in self.sit:
+                    self.sit[key][j] = value
+        self.ego_speed = np.array([s.ego_speed for s in self.scenes])[self.scene]
+        self.ego_accel = np.array([s.ego_accel for s in self.scenes])[self.scene]
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def bin_of(self, seconds: float) -> int:
+        """Index of the bin that ends at ``seconds`` (clipped to the rollout length)."""
+        return min(max(round(seconds / BIN_S) - 1, 0), self.n_bins - 1)
+
+    def top_k(self, score: FloatArray, k: int) -> BoolArray:
+        """Rows with a positive score among the ``k`` highest of their scene."""
+        order = np.lexsort((-score, self.scene))
+        ranked_scene = self.scene[order]
+        first = np.r_[0, np.flatnonzero(np.diff(ranked_scene)) + 1]
+        start = np.repeat(first, np.diff(np.r_[first, ranked_scene.size]))
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size) - start
+        return (score > 0) & (rank < k)
+
+
+@dataclass(frozen=True)
+class CounterfactualWatcher:
+    """Marks objects whose own counterfactual would change the ego's driving."""
+
+    name: str
+    horizon_s: float
+    path_tol_m: float
+    speed_tol_mps: float
+    top_k: int
+    radius_m: float
+    kind: str = "counterfactual"
+
+    def marks(self, t: FeatureTable) -> BoolArray:
+        b = t.bin_of(self.horizon_s)
+        effect = np.maximum(
+            t.cf_pos[:, :, b] / self.path_tol_m, t.cf_speed[:, :, b] / self.speed_tol_mps
+        ).max(axis=1)
+        score = np.where((effect > 1.0) & (t.distance <= self.radius_m), effect, 0.0)
+        return t.top_k(score, self.top_k)
+
+
+@dataclass(frozen=True)
+class SituationalWatcher:
+    """Marks what SUMO's driver model of the ego attends to (see :mod:`.features`)."""
+
+    name: str
+    leader_headway_s: float
+    leader_min_gap_m: float
+    merging_m: float
+    junction_s: float
+    junction_window_s: float
+    crossing_m: float
+    follower_brake_mps2: float
+    follower_gap_m: float
+    top_k: int
+    kind: str = "situational"
+
+    def marks(self, t: FeatureTable) -> BoolArray:
+        s, v = t.sit, np.maximum(t.ego_speed, 0.1)
+        leader = s["leader_gap"] <= np.maximum(self.leader_min_gap_m, self.leader_headway_s * v)
+        merging = s["merging_dist"] <= self.merging_m
+        ego_t = s["junction_ego_dist"] / np.maximum(t.ego_speed, 1.0)
+        foe_t = s["junction_foe_dist"] / np.maximum(s["junction_foe_speed"], 0.5)
+        junction = (
+            (s["junction_ego_dist"] < FAR)
+            & (ego_t <= self.junction_s)
+            & (np.abs(foe_t - ego_t) <= self.junction_window_s)
+        )
+        crossing = s["crossing_ego_dist"] <= self.crossing_m
+        follower = (s["follower_gap"] <= self.follower_gap_m) & (
+            t.ego_accel <= -self.follower_brake_mps2
+        )
+        nearest = np.minimum.reduce(
+            [s["leader_gap"], s["merging_dist"], s["junction_ego_dist"], s["crossing_ego_dist"],
+             s["follower_gap"]]
+        )  # fmt: skip
+        hit = leader | merging | junction | crossing | follower
+        return t.top_k(np.where(hit, 1.0 / (1.0 + nearest), 0.0), self.top_k)
+
+
+@dataclass(frozen=True)
+class RiskWatcher:
+    """Marks objects on a collision course (constant-velocity TTC with a buffer) or close."""
+
+    name: str
+    look_s: float
+    buffer_m: float
+    ttc_s: float
+    gap_m: float
+    top_k: int
+    kind: str = "risk"
+
+    def marks(self, t: FeatureTable) -> BoolArray:
+        b = t.bin_of(self.look_s)
+        if self.buffer_m not in TTC_BUFFERS:
+            raise ValueError(f"{self.name}: buffer_m must be one of {TTC_BUFFERS}")
+        ttc = t.ttc[:, TTC_BUFFERS.index(self.buffer_m), b]
+        gap = t.gap_f[:, b]
+        hit = (ttc < self.ttc_s) | (gap < self.gap_m)
+        return t.top_k(np.where(hit, 1.0 / (0.1 + np.minimum(ttc, gap)), 0.0), self.top_k)
+
+
+Annotator = CounterfactualWatcher | SituationalWatcher | RiskWatcher
+KIND_CLASSES: dict[str, type[Any]] = {
+    "counterfactual": CounterfactualWatcher,
+    "situational": SituationalWatcher,
+    "risk": RiskWatcher,
+}
+
+
+@dataclass(frozen=True)
+class Panel:
+    annotators: tuple[Annotator, ...]
+    label_version: int = LABEL_VERSION
+    provenance: str = ""
+
+    def __post_init__(self) -> None:
+        kinds = {a.kind for a in self.annotators}
+        if len(self.annotators) < 7 or len(kinds) < 3:
+            raise ValueError("a panel needs >= 7 annotators of >= 3 kinds")
+        names = [a.name for a in self.annotators]
+        if len(set(names)) != len(names):
+            raise ValueError(f"annotator names must be unique: {names}")
+
+    @property
+    def n(self) -> int:
+        return len(self.annotators)
+
+    def mark_matrix(self, table: FeatureTable) -> BoolArray:
+        """(objects, annotators) marks."""
+        if not len(table):
+            return np.zeros((0, self.n), dtype=bool)
+        return np.stack([a.marks(table) for a in self.annotators], axis=1)
+
+    def mark_counts(self, scene: SceneFeatures) -> dict[str, int]:
+        """Object id -> number of annotators who mark it, for one scene."""
+        table = FeatureTable([scene])
+        counts = self.mark_matrix(table).sum(axis=1)
+        return {oid: int(c) for oid, c in zip(table.ids, counts, strict=True)}
+
+    def important_threshold(self) -> int:
+        return math.floor(0.6 * self.n)
+
+    def to_yaml(self) -> str:
+        body = {
+            "label_version": self.label_version,
+            "provenance": self.provenance,
+            "annotators": [asdict(a) for a in self.annotators],
+        }
+        return str(yaml.safe_dump(body, sort_keys=False))
+
+
+def load_panel(path: Path) -> Panel:
+    """Read a panel YAML (as written by :meth:`Panel.to_yaml`).
+
+    :raises ValueError: naming the file on an unknown kind, missing or extra fields.
+    """
+    data = yaml.safe_load(Path(path).read_text())
+    if not isinstance(data, dict) or "annotators" not in data:
+        raise ValueError(f"{path}: not a panel file (no 'annotators')")
+    out = []
+    for i, item in enumerate(data["annotators"]):
+        kind = item.get("kind")
+        cls = KIND_CLASSES.get(kind)
+        if cls is None:
+            raise ValueError(f"{path}: annotator {i} has unknown kind {kind!r}")
+        names = {f.name for f in fields(cls)}
+        if set(item) != names:
+            raise ValueError(
+                f"{path}: annotator {i} ({kind}) needs fields {sorted(names)}, got {sorted(item)}"
+            )
+        out.append(cls(**item))
+    version = int(data.get("label_version", LABEL_VERSION))
+    return Panel(tuple(out), version, str(data.get("provenance", "")))
+
+
+DEFAULT_PANEL_FILE = Path(__file__).with_name("panel_v2.yaml")
+
+
+def default_panel() -> Panel:
+    """The fitted panel shipped with the package (``panel_v2.yaml``, written by the fit)."""
+    return load_panel(DEFAULT_PANEL_FILE)
