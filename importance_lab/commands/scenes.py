@@ -52,6 +52,12 @@ def register(parser: argparse.ArgumentParser) -> None:
     gen.add_argument("--clips-per-episode", type=int, default=3)
     gen.add_argument("--max-cf-objects", type=int, default=12)
     gen.add_argument("--min-hits", type=int, default=5, help="LiDAR hits for a detection")
+    gen.add_argument(
+        "--min-nearby",
+        type=int,
+        default=3,
+        help="road users a clip needs within 30 m of the ego at its annotation frame",
+    )
     gen.add_argument("--panel", type=Path, help=PANEL_HELP)
     gen.set_defaults(func=run)
     stats = sub.add_parser(
@@ -178,6 +184,7 @@ def run(args: argparse.Namespace) -> int:
             clips_per_episode=args.clips_per_episode,
             max_cf_objects=args.max_cf_objects,
             min_hits=args.min_hits,
+            min_nearby=args.min_nearby,
         )
         t0 = time.perf_counter()
         records = generate_scenes(

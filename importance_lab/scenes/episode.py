@@ -33,6 +33,10 @@ class SceneSettings:
     :param max_cf_objects: the nearest labelled objects that get their own counterfactuals;
         the others are judged on the factual and ego counterfactual rollouts only.
     :param min_hits: LiDAR returns an object needs to appear in Detection3DArray.
+    :param min_nearby: a clip needs at least this many road users within
+        ``nearby_radius`` of the ego at its annotation frame (HOIST's clips come from the
+        dense traffic of the Longest6 routes; a clip with the ego alone on the street is
+        not one of them), otherwise the next candidate frame is tried.
     """
 
     warmup_s: float = 60.0
@@ -47,6 +51,8 @@ class SceneSettings:
     min_hits: int = 5
     min_clip_gap_s: float = 8.0
     ego_route_min_m: float = 450.0
+    min_nearby: int = 3
+    nearby_radius: float = 30.0
 
     def __post_init__(self) -> None:
         if self.record_s < 1.5:

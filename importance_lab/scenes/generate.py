@@ -4,8 +4,10 @@ For each episode (own demand seed): warm the traffic up, insert the ego on a lon
 route, log its drive (pass 1) and pick annotation frames the HOIST way
 (:mod:`importance_lab.scenes.ego`). Each clip is then re-simulated from a checkpoint of
 pass 1 (:mod:`importance_lab.scenes.episode`) up to its annotation frame while recording
-the sensor window; there the state is saved and labelled (:mod:`labels`,
-:mod:`annotators`), and the bag and labels file are written atomically.
+the sensor window; there the state is saved, the ground-truth features are computed once
+(:mod:`.ground_truth.features`: TraCI reads of the live frame, SUMO rollouts) and the panel
+(:mod:`.ground_truth.panel`) marks the objects; bag, features and labels are written
+atomically.
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ from importance_lab.scenes.messages import Frame
 from importance_lab.scenes.network import NetworkOptions, prepare_network
 from importance_lab.scenes.sim import ActorState, SceneError
 
-__all__ = ["SceneSettings", "generate_scenes", "label_frame"]
+__all__ = ["SceneSettings", "frame_features", "generate_scenes"]
 
 
 def frame_features(
@@ -59,44 +61,26 @@ def frame_features(
 ) -> gtf.SceneFeatures:
     """Ground-truth features (keyed by SUMO id) of every object within the label radius.
 
-    The rollouts and TraCI reads happen here, once per scene; marks come from a panel.
+    Call it with the simulation still running at the saved state ``state`` (as
+    :func:`clip_frames` leaves it): the situational reads come from that live run, since a
+    run restored from a state file has no junction approach, lane-change wish or blinker
+    until its first step. Then the rollouts run, once per scene; marks come from a panel.
     """
     near = sorted(
         (a for a in actors if math.hypot(a.x - ego.x, a.y - ego.y) <= settings.label_radius),
         key=lambda a: (math.hypot(a.x - ego.x, a.y - ego.y), a.sumo_id),
     )
+    situation = gtf.read_situation(ego, near)
+    accel = gtf.ego_acceleration()
     tracked = [Tracked(a) for a in near]
     cf_ids = {a.sumo_id for a in near[: settings.max_cf_objects]}
-    seen: dict[str, object] = {}
-
-    def at_frame() -> None:
-        seen["situation"] = gtf.read_situation(ego, near)
-        seen["accel"] = gtf.ego_acceleration()
-
-    factual, cfs, mismatch = all_rollouts(
-        state, tracked, cf_ids, steps(settings.horizon_s), at_frame
-    )
+    factual, cfs, mismatch = all_rollouts(state, tracked, cf_ids, steps(settings.horizon_s))
     if mismatch > 0.0:
         raise SceneError(f"two restorations of {state.name} differ by {mismatch:.3g} m")
     objs = gtf.rollout_features(factual, cfs, near, ego, settings.horizon_s)
-    situation = seen["situation"]
-    assert isinstance(situation, dict)
     for sid, f in objs.items():
         f.situation = situation.get(sid, {})
-    accel = seen["accel"]
-    assert isinstance(accel, float)
     return gtf.SceneFeatures(state.stem, settings.horizon_s, ego.speed, accel, objs)
-
-
-def label_frame(
-    state: Path,
-    ego: ActorState,
-    actors: Sequence[ActorState],
-    settings: SceneSettings,
-    panel: Panel | None = None,
-) -> dict[str, int]:
-    """Mark counts (by SUMO id) of every object within the label radius at a saved state."""
-    return (panel or default_panel()).mark_counts(frame_features(state, ego, actors, settings))
 
 
 def _write_scene(
@@ -232,11 +216,16 @@ def _make_scene(
     seed: int,
     work: Path,
 ) -> SceneRecord | None:
-    """Record, label and write one clip; None when no object is within the label radius."""
+    """Record, label and write one clip; None when no object is within the label radius or
+    fewer than ``settings.min_nearby`` road users are near the ego."""
     name = f"scene_{seed}_{n:03d}"
     state = work / f"{name}.state.xml"
     frames = clip_frames(ep, k, settings, state)
     last = frames[-1]
+    e = last.ego
+    near = sum(math.hypot(a.x - e.x, a.y - e.y) <= settings.nearby_radius for a in last.actors)
+    if near < settings.min_nearby:
+        return None
     feats = frame_features(state, last.ego, last.actors, settings)
     if not feats.objects:
         return None

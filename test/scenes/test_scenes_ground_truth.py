@@ -8,7 +8,7 @@ import pytest
 
 from importance_lab.scenes import sim
 from importance_lab.scenes.demand import write_vtypes
-from importance_lab.scenes.generate import SceneSettings, frame_features, label_frame
+from importance_lab.scenes.generate import SceneSettings, frame_features
 from importance_lab.scenes.ground_truth import rollouts
 from importance_lab.scenes.ground_truth.features import FAR
 from importance_lab.scenes.ground_truth.panel import default_panel
@@ -64,8 +64,7 @@ def test_blocking_lead_features_and_marks_far_parked_car_none(scripted):
     assert 30.0 < lead.situation["leader_gap"] < 60.0 and parked.situation == {}
     assert max(lead.cf["remove"][1]) > 3.0 and max(parked.cf["remove"][1]) == 0.0
     assert min(lead.ttc["0.5"]) < 3.0 and min(parked.ttc["0"]) == FAR
-    marks = label_frame(state, ego, actors, settings)
-    assert marks == default_panel().mark_counts(feats)
+    marks = default_panel().mark_counts(feats)
     assert marks["parked"] == 0
     assert marks["lead"] >= default_panel().important_threshold()
 

@@ -101,10 +101,11 @@ def test_situational_watcher_roles():
             _obj(),
         ],
     )
-    a = SituationalWatcher("s", 2.0, 5.0, 10.0, 4.0, 1.0, 20.0, 1.0, 6.0, top_k=9)
+    a = SituationalWatcher("s", 2.0, 5.0, 10.0, 4.0, 1.0, 20.0, 1.0, 6.0, 2.0, top_k=9)
     assert a.marks(FeatureTable([scene])).tolist() == [True, True, False, False, True, False]
     braking = replace(scene, ego_accel=-2.5)
     assert a.marks(FeatureTable([braking])).tolist()[3]
+    assert replace(a, follower_close_m=5.0).marks(FeatureTable([scene])).tolist()[3]
     strict = replace(a, leader_headway_s=1.0, leader_min_gap_m=5.0, top_k=1)
     # top_k 1: only the nearest of those it attends to (the merging car at 6 m)
     assert strict.marks(FeatureTable([scene])).tolist() == [False, True] + [False] * 4
@@ -113,10 +114,14 @@ def test_situational_watcher_roles():
 def test_risk_watcher_ttc_buffer_and_gap():
     scene = _scene("s", [_obj(ttc=1.2), _obj(gap=0.4), _obj(ttc=2.5), _obj()])
     t = FeatureTable([scene])
-    assert RiskWatcher("r", 3.0, 0.5, 1.5, 0.5, 9).marks(t).tolist() == [True, True, False, False]
-    assert RiskWatcher("r", 3.0, 0.0, 3.0, 0.1, 9).marks(t).tolist() == [True, False, True, False]
+    a = RiskWatcher("r", 3.0, 0.5, 1.5, 0.5, 0.0, 9)
+    assert a.marks(t).tolist() == [True, True, False, False]
+    b = RiskWatcher("r", 3.0, 0.0, 3.0, 0.1, 0.0, 9)
+    assert b.marks(t).tolist() == [True, False, True, False]
+    # gap_cf (what-if rollouts) equals the factual gap in these objects
+    assert replace(b, what_if_gap_m=0.5).marks(t).tolist() == [True, True, True, False]
     with pytest.raises(ValueError, match="buffer_m"):
-        RiskWatcher("r", 3.0, 0.7, 3.0, 0.1, 9).marks(t)
+        replace(a, buffer_m=0.7).marks(t)
 
 
 def test_top_k_is_per_scene():

@@ -50,22 +50,24 @@ BOUNDS: dict[str, dict[str, tuple[float, float, bool]]] = {
         "crossing_m": (5.0, 40.0, False),
         "follower_brake_mps2": (0.5, 4.0, False),
         "follower_gap_m": (2.0, 15.0, False),
+        "follower_close_m": (0.0, 8.0, False),
         "top_k": (1, 4, True),
     },
     "risk": {
         "look_s": (1.0, 4.0, False),
         "buffer_m": (0, len(TTC_BUFFERS) - 1, True),  # index into TTC_BUFFERS
         "ttc_s": (0.6, 3.0, False),
-        "gap_m": (0.2, 2.0, False),
-        "top_k": (1, 3, True),
+        "gap_m": (0.2, 4.0, False),
+        "what_if_gap_m": (0.0, 1.5, False),
+        "top_k": (1, 4, True),
     },
 }
 # How the cautious / relaxed members differ from the typical one: horizons, distances
 # and margins scaled up (cautious) or down (relaxed), tolerances the other way.
 SPREAD = 1.25
 WIDER = {"horizon_s", "radius_m", "leader_headway_s", "leader_min_gap_m", "merging_m",
-         "junction_s", "junction_window_s", "crossing_m", "follower_gap_m", "look_s",
-         "ttc_s", "gap_m"}  # fmt: skip
+         "junction_s", "junction_window_s", "crossing_m", "follower_gap_m",
+         "follower_close_m", "look_s", "ttc_s", "gap_m", "what_if_gap_m"}  # fmt: skip
 TIGHTER = {"path_tol_m", "speed_tol_mps", "follower_brake_mps2"}
 CLASSES = {
     "counterfactual": CounterfactualWatcher,

@@ -13,11 +13,12 @@ estimator's:
 * **situational** (``SituationalWatcher``): attends to what SUMO's driver model of the ego
   attends to: its leader (within a time headway), a vehicle about to enter its lane,
   junction foes arriving about when the ego does, pedestrians on crossings its route
-  crosses, and the follower while the ego brakes;
+  crosses, the follower while the ego brakes, and a follower that is very close;
 * **risk** (``RiskWatcher``): marks objects whose footprint, grown by a safety buffer and
   extrapolated at constant velocity and heading together with the ego's, comes within
   ``ttc_s`` of a collision (reaction margin) or within ``gap_m`` in the factual future
-  up to ``look_s``.
+  up to ``look_s``, or within ``what_if_gap_m`` if the ego or the object did something
+  sudden (the ego's and the object's own counterfactual rollouts).
 
 Marks per object = how many annotators mark it; the paper's rule then applies
 (important if marks >= floor(0.6 N), unimportant if marks <= floor(0.2 N)). Every
@@ -145,6 +146,7 @@ class SituationalWatcher:
     crossing_m: float
     follower_brake_mps2: float
     follower_gap_m: float
+    follower_close_m: float
     top_k: int
     kind: str = "situational"
 
@@ -163,6 +165,7 @@ class SituationalWatcher:
         follower = (s["follower_gap"] <= self.follower_gap_m) & (
             t.ego_accel <= -self.follower_brake_mps2
         )
+        follower |= s["follower_gap"] <= self.follower_close_m  # tailgating: always watched
         nearest = np.minimum.reduce(
             [s["leader_gap"], s["merging_dist"], s["junction_ego_dist"], s["crossing_ego_dist"],
              s["follower_gap"]]
@@ -180,6 +183,7 @@ class RiskWatcher:
     buffer_m: float
     ttc_s: float
     gap_m: float
+    what_if_gap_m: float
     top_k: int
     kind: str = "risk"
 
@@ -189,7 +193,9 @@ class RiskWatcher:
             raise ValueError(f"{self.name}: buffer_m must be one of {TTC_BUFFERS}")
         ttc = t.ttc[:, TTC_BUFFERS.index(self.buffer_m), b]
         gap = t.gap_f[:, b]
-        hit = (ttc < self.ttc_s) | (gap < self.gap_m)
+        # what if I sped up or braked, or it braked / sped up / cut in: the footprints
+        # come this close in one of those rollouts
+        hit = (ttc < self.ttc_s) | (gap < self.gap_m) | (t.gap_cf[:, b] < self.what_if_gap_m)
         return t.top_k(np.where(hit, 1.0 / (0.1 + np.minimum(ttc, gap)), 0.0), self.top_k)
 
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -206,7 +206,6 @@ def all_rollouts(
     tracked: Sequence[Tracked],
     cf_ids: set[str],
     steps: int,
-    at_frame: Callable[[], None] | None = None,
 ) -> tuple[Rollout, list[Rollout], float]:
     """The factual rollout and every counterfactual one for the saved state.
 
@@ -215,15 +214,11 @@ def all_rollouts(
 
     :param tracked: objects whose futures are followed in every rollout.
     :param cf_ids: ids of the objects that get their own counterfactuals.
-    :param at_frame: called once with the simulation restored at the saved state, before
-        any rollout (TraCI reads of the annotation frame).
     :returns: ``(factual, counterfactuals, mismatch)``: the factual rollout, the
         counterfactuals (each with ``baseline`` = the factual), and the largest position
         difference [m] between the two factual rollouts (0 when restorations agree).
     """
     sim.restore(state_file)
-    if at_frame is not None:
-        at_frame()
     plans: list[Variant] = ego_variants()
     for t in tracked:
         if t.sumo_id in cf_ids:
