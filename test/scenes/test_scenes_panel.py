@@ -101,11 +101,13 @@ def test_situational_watcher_roles():
             _obj(),
         ],
     )
-    a = SituationalWatcher("s", 2.0, 5.0, 10.0, 4.0, 1.0, 20.0, 1.0, 6.0, 2.0, top_k=9)
+    a = SituationalWatcher("s", 2.0, 5.0, 10.0, 4.0, 1.0, 20.0, 1.0, 6.0, 2.0, 0.0, top_k=9)
     assert a.marks(FeatureTable([scene])).tolist() == [True, True, False, False, True, False]
     braking = replace(scene, ego_accel=-2.5)
     assert a.marks(FeatureTable([braking])).tolist()[3]
     assert replace(a, follower_close_m=5.0).marks(FeatureTable([scene])).tolist()[3]
+    beside = _scene("b", [_obj(gap=0.8), _obj(gap=3.0)])
+    assert replace(a, close_m=1.0).marks(FeatureTable([beside])).tolist() == [True, False]
     strict = replace(a, leader_headway_s=1.0, leader_min_gap_m=5.0, top_k=1)
     # top_k 1: only the nearest of those it attends to (the merging car at 6 m)
     assert strict.marks(FeatureTable([scene])).tolist() == [False, True] + [False] * 4

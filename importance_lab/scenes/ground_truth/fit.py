@@ -51,6 +51,7 @@ BOUNDS: dict[str, dict[str, tuple[float, float, bool]]] = {
         "follower_brake_mps2": (0.5, 4.0, False),
         "follower_gap_m": (2.0, 15.0, False),
         "follower_close_m": (0.0, 8.0, False),
+        "close_m": (0.0, 4.0, False),
         "top_k": (1, 4, True),
     },
     "risk": {
@@ -67,7 +68,7 @@ BOUNDS: dict[str, dict[str, tuple[float, float, bool]]] = {
 SPREAD = 1.25
 WIDER = {"horizon_s", "radius_m", "leader_headway_s", "leader_min_gap_m", "merging_m",
          "junction_s", "junction_window_s", "crossing_m", "follower_gap_m",
-         "follower_close_m", "look_s", "ttc_s", "gap_m", "what_if_gap_m"}  # fmt: skip
+         "follower_close_m", "close_m", "look_s", "ttc_s", "gap_m", "what_if_gap_m"}  # fmt: skip
 TIGHTER = {"path_tol_m", "speed_tol_mps", "follower_brake_mps2"}
 CLASSES = {
     "counterfactual": CounterfactualWatcher,

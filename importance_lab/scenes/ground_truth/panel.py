@@ -13,7 +13,8 @@ estimator's:
 * **situational** (``SituationalWatcher``): attends to what SUMO's driver model of the ego
   attends to: its leader (within a time headway), a vehicle about to enter its lane,
   junction foes arriving about when the ego does, pedestrians on crossings its route
-  crosses, the follower while the ego brakes, and a follower that is very close;
+  crosses, the follower while the ego brakes, a follower that is very close, and
+  whatever is right beside the ego (footprint gap below ``close_m``);
 * **risk** (``RiskWatcher``): marks objects whose footprint, grown by a safety buffer and
   extrapolated at constant velocity and heading together with the ego's, comes within
   ``ttc_s`` of a collision (reaction margin) or within ``gap_m`` in the factual future
@@ -147,6 +148,7 @@ class SituationalWatcher:
     follower_brake_mps2: float
     follower_gap_m: float
     follower_close_m: float
+    close_m: float
     top_k: int
     kind: str = "situational"
 
@@ -168,9 +170,10 @@ class SituationalWatcher:
         follower |= s["follower_gap"] <= self.follower_close_m  # tailgating: always watched
         nearest = np.minimum.reduce(
             [s["leader_gap"], s["merging_dist"], s["junction_ego_dist"], s["crossing_ego_dist"],
-             s["follower_gap"]]
+             s["follower_gap"], t.gap_f[:, 0]]
         )  # fmt: skip
-        hit = leader | merging | junction | crossing | follower
+        close = t.gap_f[:, 0] <= self.close_m  # right beside the ego now
+        hit = leader | merging | junction | crossing | follower | close
         return t.top_k(np.where(hit, 1.0 / (1.0 + nearest), 0.0), self.top_k)
 
 
