@@ -165,7 +165,7 @@ def generate_scenes(
                 gap = steps(settings.min_clip_gap_s)
                 rng = np.random.default_rng(ep.seed)
                 for k, maneuver in ego_mod.select_clips(cands, counts, limit, rng, gap):
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.process_time()
                     try:
                         rec = _make_scene(
                             out_dir,
@@ -191,7 +191,8 @@ def generate_scenes(
                     write_text_atomic(out_dir / "index.csv", index_csv(earlier + records))
                     log(
                         f"{rec.scene}: {maneuver}, {rec.labelled} labelled, "
-                        f"{rec.important} important, {time.perf_counter() - t0:.1f} s"
+                        f"{rec.important} important, {time.perf_counter() - t0:.1f} s "
+                        f"({time.process_time() - c0:.1f} s CPU in this process)"
                     )
         finally:
             sim.close()

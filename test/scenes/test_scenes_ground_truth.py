@@ -17,8 +17,8 @@ from importance_lab.scenes.network import NetworkOptions, prepare_network
 
 @pytest.fixture(scope="module")
 def scripted(tmp_path_factory):
-    """Ego at 10 m/s on a straight one-lane street, a car stopped 45 m ahead of it, and a
-    car parked on the parallel street 100 m away."""
+    """Ego at 10 m/s on a straight one-lane street, a car stopped about 25 m ahead of it,
+    and a car parked on the parallel street 100 m away."""
     work = tmp_path_factory.mktemp("scripted")
     net = prepare_network(NetworkOptions(kind="grid", size=3, spacing=100.0, lanes=1), work, 1)
     sim.start(net, [], [write_vtypes(work / "vtypes.add.xml")], seed=1)
@@ -28,9 +28,9 @@ def scripted(tmp_path_factory):
         sim.EGO_ID, "north", typeID="ego", departPos="5", departSpeed="10", departLane="best"
     )
     ts.vehicle.add(
-        "lead", "north", typeID="car", departPos="70", departSpeed="0", departLane="best"
+        "lead", "north", typeID="car", departPos="43", departSpeed="0", departLane="best"
     )
-    ts.vehicle.setStop("lead", "A0A1", pos=72.0, laneIndex=1, duration=1000.0)
+    ts.vehicle.setStop("lead", "A0A1", pos=45.0, laneIndex=1, duration=1000.0)
     ts.vehicle.add(
         "parked", "parallel", typeID="car", departPos="40", departSpeed="0", departLane="best"
     )
@@ -51,7 +51,7 @@ def test_scripted_scene_layout(scripted):
     assert {"lead", "parked"} <= set(by_id)
     assert ego.speed > 8.0
     gap = math.hypot(by_id["lead"].x - ego.x, by_id["lead"].y - ego.y)
-    assert 35.0 < gap < 70.0
+    assert 20.0 < gap < 40.0
     assert math.hypot(by_id["parked"].x - ego.x, by_id["parked"].y - ego.y) > 90.0
 
 
@@ -61,7 +61,7 @@ def test_blocking_lead_features_and_marks_far_parked_car_none(scripted):
     feats = frame_features(state, ego, actors, settings)
     lead, parked = feats.objects["lead"], feats.objects["parked"]
     # SUMO's driver model follows the lead; removing it changes the ego's speed
-    assert 30.0 < lead.situation["leader_gap"] < 60.0 and parked.situation == {}
+    assert 15.0 < lead.situation["leader_gap"] < 40.0 and parked.situation == {}
     assert max(lead.cf["remove"][1]) > 3.0 and max(parked.cf["remove"][1]) == 0.0
     assert min(lead.ttc["0.5"]) < 3.0 and min(parked.ttc["0"]) == FAR
     marks = default_panel().mark_counts(feats)

@@ -51,7 +51,7 @@ BOUNDS: dict[str, dict[str, tuple[float, float, bool]]] = {
         "follower_brake_mps2": (0.5, 4.0, False),
         "follower_gap_m": (2.0, 15.0, False),
         "follower_close_m": (0.0, 8.0, False),
-        "close_m": (0.0, 4.0, False),
+        "close_m": (0.0, 6.0, False),
         "top_k": (1, 4, True),
     },
     "risk": {
@@ -144,11 +144,13 @@ def score_group(panel: Panel, name: str, table: FeatureTable) -> GroupScore:
     n_imp = int(imp.sum())
     ped = 100.0 * float((imp & table.person).sum()) / max(n_imp, 1)
     hoist_ped = 100.0 * HOIST_CLASSES["pedestrian"] / sum(HOIST_CLASSES.values())
-    # squared excess over a 3-point safety margin per bin, the mean's distance from
-    # HOIST's, and weakly the pedestrian share
-    loss = sum(max(abs(a - b) - 3.0, 0.0) ** 2 + 0.05 * (a - b) ** 2
-               for a, b in zip(bins, HOIST_BINS, strict=True))  # fmt: skip
-    loss += 400.0 * (mean - HOIST_MEAN) ** 2 + 0.02 * (ped - hoist_ped) ** 2
+    # squared excess over a 3-point safety margin per bin (much more beyond 4.5 points:
+    # the target is every bin within 5), the mean's distance from HOIST's (more outside
+    # 1.45-1.75), and weakly the pedestrian share
+    loss = sum(max(abs(a - b) - 3.0, 0.0) ** 2 + 20.0 * max(abs(a - b) - 4.5, 0.0) ** 2
+               + 0.05 * (a - b) ** 2 for a, b in zip(bins, HOIST_BINS, strict=True))  # fmt: skip
+    loss += 400.0 * (mean - HOIST_MEAN) ** 2 + 4000.0 * max(abs(mean - HOIST_MEAN) - 0.18, 0) ** 2
+    loss += 0.02 * (ped - hoist_ped) ** 2
     return GroupScore(name, bins, mean, ped, loss)
 
 
