@@ -10,13 +10,13 @@ rosbag2_bagfile_information:
     message_count: 134
     path: scene_1_000.mcap
     starting_time:
-      nanoseconds_since_epoch: 115900000000
+      nanoseconds_since_epoch: 130900000000
   message_count: 134
   relative_file_paths:
   - scene_1_000.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 115900000000
+    nanoseconds_since_epoch: 130900000000
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 33

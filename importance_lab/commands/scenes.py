@@ -78,6 +78,11 @@ def register(parser: argparse.ArgumentParser) -> None:
     fit.add_argument("--trials", type=int, default=1500)
     fit.add_argument("--refine", type=int, default=1500)
     fit.add_argument("--seed", type=int, default=0)
+    fit.add_argument(
+        "--pooled",
+        action="store_true",
+        help="score all folders as one set (for small folders) instead of each on its own",
+    )
     fit.set_defaults(func=run_fit)
 
 
@@ -121,7 +126,10 @@ def run_fit(args: argparse.Namespace) -> int:
     from importance_lab.scenes.stats import load_features
 
     try:
-        groups = {str(f): FeatureTable(load_features([f])) for f in args.folders}
+        if args.pooled:
+            groups = {"pooled": FeatureTable(load_features(args.folders))}
+        else:
+            groups = {str(f): FeatureTable(load_features([f])) for f in args.folders}
         groups = {k: v for k, v in groups.items() if len(v)}
         panel, scores = fit_panel(groups, args.trials, args.refine, args.seed)
     except (OSError, ValueError, KeyError) as exc:
@@ -132,6 +140,7 @@ def run_fit(args: argparse.Namespace) -> int:
         print(f"{s.name}: {bins} %, mean {s.mean:.2f}, pedestrians {s.pedestrian_share:.1f} %")
     sets = " ".join(str(f) for f in args.folders)
     cmd = f"importance scenes fit-panel {sets} --seed {args.seed} --trials {args.trials}"
+    cmd += f" --refine {args.refine}" + (" --pooled" if args.pooled else "")
     provenance = (
         f"fitted to HOIST's per-clip statistics only (never to an estimator score) by: {cmd}"
     )

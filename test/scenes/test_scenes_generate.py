@@ -6,6 +6,7 @@ import os
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -294,7 +295,8 @@ def test_given_network_file_without_sidewalks(tmp_path, monkeypatch):
     out = tmp_path / "out"
     monkeypatch.chdir(tmp_path)  # randomTrips runs elsewhere: the path must still work
     relative = NetworkOptions(net_file=Path("plain.net.xml"))
-    records = generate_scenes(out, 3, 1, relative, DEMAND, LIDAR, SETTINGS, log=notes.append)
+    sparse = replace(SETTINGS, min_nearby=1)  # cars only, on a small network
+    records = generate_scenes(out, 3, 1, relative, DEMAND, LIDAR, sparse, log=notes.append)
     assert records and records[0].network == "plain.net.xml"
     assert any("no route for pedestrian" in n for n in notes)
     assert records[0].pedestrians == 0 and (out / records[0].scene / "metadata.yaml").exists()
