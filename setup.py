@@ -17,7 +17,11 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
     ],
     # The HUD page ships inside the package (no CDN): installed with it by pip and colcon.
-    package_data={PACKAGE: ["py.typed"], f"{PACKAGE}.consumers": ["hud_static/*"]},
+    package_data={
+        PACKAGE: ["py.typed"],
+        f"{PACKAGE}.consumers": ["hud_static/*"],
+        "importance_lab": ["scenes/ground_truth/*.yaml", "scenes/networks/*"],
+    },
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="importance_node developers",

@@ -15,6 +15,11 @@ from collections.abc import Iterable
 IMPORTANT, UNIMPORTANT = 1, 0
 
 
+def important_threshold(annotators: int) -> int:
+    """The fewest marks of ``annotators`` that make an object important."""
+    return math.floor(0.6 * annotators)
+
+
 def label_rule(marks: int, annotators: int) -> int | None:
     """:data:`IMPORTANT`, :data:`UNIMPORTANT`, or None (ignored) for a mark count.
 
@@ -24,7 +29,7 @@ def label_rule(marks: int, annotators: int) -> int | None:
         raise ValueError(
             f"need 0 <= marks <= annotators and annotators >= 1, got {marks}/{annotators}"
         )
-    if marks >= math.floor(0.6 * annotators):
+    if marks >= important_threshold(annotators):
         return IMPORTANT
     if marks <= math.floor(0.2 * annotators):
         return UNIMPORTANT

@@ -12,8 +12,10 @@ import sys
 from pathlib import Path
 
 from importance_lab.evaluation.calibrate import overlap_warning
+from importance_lab.evaluation.labels import MixedLabelVersionsError
 from importance_lab.evaluation.params import NODE_NAME, resolve
 from importance_lab.evaluation.pipeline import (
+    Evaluation,
     evaluate_offline,
     evaluate_published,
     print_evaluation,
@@ -83,23 +85,14 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print("--jobs must be >= 1", file=sys.stderr)
         return 2
-    calibration_file = None
-    if args.published is not None:
-        evaluation = evaluate_published(args.paths, args.published, args.topic)
-    else:
-        try:
-            values, calibration = resolve(args.params_file, args.node_name)
-            calibration_file = calibration.path
-            print(calibration.note)
-            config, settings = estimator_config(values), ReplaySettings.from_node(values)
-        except (OSError, ValueError) as err:
-            print(f"cannot use --params-file: {err}", file=sys.stderr)
-            return 2
-        variants = (FULL,) if args.no_ablations else VARIANTS
-        pictures = args.out is not None and not args.no_pictures
-        evaluation = evaluate_offline(
-            args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
-        )
+    try:
+        outcome = _evaluate(args)
+    except MixedLabelVersionsError as err:
+        print(f"importance eval: error: {err}", file=sys.stderr)
+        return 2
+    if outcome is None:
+        return 2
+    evaluation, calibration_file = outcome
     print_evaluation(evaluation)
     files = list(args.params_file or [])
     if calibration_file is not None and calibration_file not in files:
@@ -111,3 +104,22 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         print(f"report: {write_report(evaluation, args.out, args.paths).resolve()}")
     return evaluation.exit_code
+
+
+def _evaluate(args: argparse.Namespace) -> tuple[Evaluation, Path | None] | None:
+    """The evaluation and the calibration file the node would take by default."""
+    if args.published is not None:
+        return evaluate_published(args.paths, args.published, args.topic), None
+    try:
+        values, calibration = resolve(args.params_file, args.node_name)
+        print(calibration.note)
+        config, settings = estimator_config(values), ReplaySettings.from_node(values)
+    except (OSError, ValueError) as err:
+        print(f"cannot use --params-file: {err}", file=sys.stderr)
+        return None
+    variants = (FULL,) if args.no_ablations else VARIANTS
+    pictures = args.out is not None and not args.no_pictures
+    evaluation = evaluate_offline(
+        args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
+    )
+    return evaluation, calibration.path

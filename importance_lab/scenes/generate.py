@@ -4,14 +4,15 @@ For each episode (own demand seed): warm the traffic up, insert the ego on a lon
 route, log its drive (pass 1) and pick annotation frames the HOIST way
 (:mod:`importance_lab.scenes.ego`). Each clip is then re-simulated from a checkpoint of
 pass 1 (:mod:`importance_lab.scenes.episode`) up to its annotation frame while recording
-the sensor window; there the state is saved and labelled from simulated futures
-(:mod:`importance_lab.scenes.ground_truth.rollouts`, marked by
-:mod:`importance_lab.scenes.ground_truth.annotators`), and the bag and labels file are
-written atomically.
+the sensor window; there the state is saved, the ground-truth features are computed once
+(:mod:`.ground_truth.features`: TraCI reads of the live frame, SUMO rollouts) and the panel
+(:mod:`.ground_truth.panel`) marks the objects; bag, features and labels are written
+atomically.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import tempfile
@@ -35,12 +36,13 @@ from importance_lab.scenes.episode import (
     route_near,
     steps,
 )
-from importance_lab.scenes.ground_truth import annotators as ann
-from importance_lab.scenes.ground_truth.annotators import DEFAULT_ANNOTATORS, Annotator
+from importance_lab.scenes.ground_truth import features as gtf
+from importance_lab.scenes.ground_truth.panel import Panel, default_panel
 from importance_lab.scenes.ground_truth.rollouts import Tracked, all_rollouts
 from importance_lab.scenes.index import (
     LabelRow,
     SceneRecord,
+    features_path,
     index_csv,
     label_class,
     labels_csv,
@@ -52,29 +54,34 @@ from importance_lab.scenes.messages import Frame
 from importance_lab.scenes.network import NetworkOptions, prepare_network
 from importance_lab.scenes.sim import ActorState, SceneError
 
-__all__ = ["SceneSettings", "generate_scenes", "label_frame"]
+__all__ = ["SceneSettings", "frame_features", "generate_scenes"]
 
 
-def label_frame(
-    state: Path,
-    ego: ActorState,
-    actors: Sequence[ActorState],
-    settings: SceneSettings,
-    annotators: Sequence[Annotator],
-) -> dict[str, int]:
-    """Mark counts of every object within the label radius of the ego at a saved state."""
+def frame_features(
+    state: Path, ego: ActorState, actors: Sequence[ActorState], settings: SceneSettings
+) -> gtf.SceneFeatures:
+    """Ground-truth features (keyed by SUMO id) of every object within the label radius.
+
+    Call it with the simulation still running at the saved state ``state`` (as
+    :func:`clip_frames` leaves it): the situational reads come from that live run, since a
+    run restored from a state file has no junction approach, lane-change wish or blinker
+    until its first step. Then the rollouts run, once per scene; marks come from a panel.
+    """
     near = sorted(
         (a for a in actors if math.hypot(a.x - ego.x, a.y - ego.y) <= settings.label_radius),
         key=lambda a: (math.hypot(a.x - ego.x, a.y - ego.y), a.sumo_id),
     )
+    situation = gtf.read_situation(ego, near)
+    accel = gtf.ego_acceleration()
     tracked = [Tracked(a) for a in near]
     cf_ids = {a.sumo_id for a in near[: settings.max_cf_objects]}
     factual, cfs, mismatch = all_rollouts(state, tracked, cf_ids, steps(settings.horizon_s))
     if mismatch > 0.0:
         raise SceneError(f"two restorations of {state.name} differ by {mismatch:.3g} m")
-    sizes = {a.sumo_id: (a.length, a.width) for a in near}
-    evidence = ann.gather(factual, cfs, sizes, (ego.length, ego.width))
-    return ann.mark_counts(evidence, annotators)
+    objs = gtf.rollout_features(factual, cfs, near, ego, settings.horizon_s)
+    for sid, f in objs.items():
+        f.situation = situation.get(sid, {})
+    return gtf.SceneFeatures(state.stem, settings.horizon_s, ego.speed, accel, objs)
 
 
 def _write_scene(
@@ -86,9 +93,9 @@ def _write_scene(
     marks: dict[str, int],
     lidar: LidarModel,
     settings: SceneSettings,
-    n_annotators: int,
+    panel: Panel,
     seed: int,
-) -> tuple[list[LabelRow], list[int]]:
+) -> tuple[list[LabelRow], dict[str, int]]:
     sids = sorted({a.sumo_id for f in frames for a in f.actors})
     ids = {sid: i + 1 for i, sid in enumerate(sids)}
     rng = np.random.default_rng(np.random.SeedSequence([seed, ep.index, k]))
@@ -98,10 +105,12 @@ def _write_scene(
     kinds = {a.sumo_id: a.kind for a in frames[-1].actors}
     stamp = frames[-1].stamp_ns
     rows = [
-        LabelRow(name, stamp, str(ids[sid]), label_class(kinds[sid]), m, n_annotators)
+        LabelRow(
+            name, stamp, str(ids[sid]), label_class(kinds[sid]), m, panel.n, panel.label_version
+        )
         for sid, m in sorted(marks.items(), key=lambda kv: ids[kv[0]])
     ]
-    return rows, [ids[s] for s in sids]
+    return rows, ids
 
 
 def generate_scenes(
@@ -112,7 +121,7 @@ def generate_scenes(
     demand: DemandOptions | None = None,
     lidar: LidarConfig | None = None,
     settings: SceneSettings | None = None,
-    annotators: Sequence[Annotator] = DEFAULT_ANNOTATORS,
+    panel: Panel | None = None,
     log: Callable[[str], None] = print,
 ) -> list[SceneRecord]:
     """Generate up to ``count`` scenes into ``out_dir`` (bags, labels, ``index.csv``).
@@ -127,8 +136,7 @@ def generate_scenes(
     settings, model = settings or SceneSettings(), LidarModel(lidar or LidarConfig())
     if count < 1:
         raise ValueError("count must be >= 1")
-    if len(annotators) < 5:
-        raise ValueError("at least 5 annotators are needed")
+    panel = panel or default_panel()
     out_dir = Path(out_dir)
     records: list[SceneRecord] = []
     # A folder that already holds scenes gets more: its index is kept and extended.
@@ -158,7 +166,7 @@ def generate_scenes(
                 gap = steps(settings.min_clip_gap_s)
                 rng = np.random.default_rng(ep.seed)
                 for k, maneuver in ego_mod.select_clips(cands, counts, limit, rng, gap):
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.process_time()
                     try:
                         rec = _make_scene(
                             out_dir,
@@ -169,7 +177,7 @@ def generate_scenes(
                             network,
                             model,
                             settings,
-                            annotators,
+                            panel,
                             seed,
                             work,
                         )
@@ -184,7 +192,8 @@ def generate_scenes(
                     write_text_atomic(out_dir / "index.csv", index_csv(earlier + records))
                     log(
                         f"{rec.scene}: {maneuver}, {rec.labelled} labelled, "
-                        f"{rec.important} important, {time.perf_counter() - t0:.1f} s"
+                        f"{rec.important} important, {time.perf_counter() - t0:.1f} s "
+                        f"({time.process_time() - c0:.1f} s CPU in this process)"
                     )
         finally:
             sim.close()
@@ -205,25 +214,39 @@ def _make_scene(
     network: NetworkOptions,
     model: LidarModel,
     settings: SceneSettings,
-    annotators: Sequence[Annotator],
+    panel: Panel,
     seed: int,
     work: Path,
 ) -> SceneRecord | None:
-    """Record, label and write one clip; None when no object is within the label radius."""
+    """Record, label and write one clip; None when no object is within the label radius or
+    fewer than ``settings.min_nearby`` road users are near the ego."""
     name = f"scene_{seed}_{n:03d}"
     state = work / f"{name}.state.xml"
     frames = clip_frames(ep, k, settings, state)
     last = frames[-1]
-    marks = label_frame(state, last.ego, last.actors, settings, annotators)
-    if not marks:
+    e = last.ego
+    near = sum(math.hypot(a.x - e.x, a.y - e.y) <= settings.nearby_radius for a in last.actors)
+    if near < settings.min_nearby:
         return None
-    rows, _ = _write_scene(name, out, ep, k, frames, marks, model, settings, len(annotators), seed)
+    feats = frame_features(state, last.ego, last.actors, settings)
+    if not feats.objects:
+        return None
+    marks = panel.mark_counts(feats)
+    rows, ids = _write_scene(name, out, ep, k, frames, marks, model, settings, panel, seed)
+    feats.scene = name
+    feats.objects = {
+        str(ids[sid]): f for sid, f in sorted(feats.objects.items(), key=lambda kv: ids[kv[0]])
+    }
     try:
+        write_text_atomic(
+            features_path(out, name), json.dumps(feats.to_json(), separators=(",", ":"))
+        )
         write_text_atomic(out / f"{name}.labels.csv", labels_csv(rows))
     except BaseException:
         shutil.rmtree(out / name, ignore_errors=True)
+        features_path(out, name).unlink(missing_ok=True)
         raise
-    n_ann = len(annotators)
+    n_ann = panel.n
     important, unimportant, _ = label_counts((r.marks for r in rows), n_ann)
     classes = [r.object_class for r in rows]
     cfg = model.config
@@ -243,6 +266,7 @@ def _make_scene(
         important=important,
         unimportant=unimportant,
         annotators=n_ann,
+        label_version=panel.label_version,
         lidar_channels=cfg.channels,
         lidar_azimuth_steps=cfg.azimuth_steps,
     )
