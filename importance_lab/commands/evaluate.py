@@ -58,6 +58,11 @@ def register(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="replay only the full method (no ablation rows)",
     )
+    parser.add_argument(
+        "--variants",
+        help="comma-separated estimator variants to replay (default: all; 'full' is "
+        f"always included): {', '.join(VARIANTS)}",
+    )
     parser.add_argument("--no-pictures", action="store_true", help="skip bird's-eye PNGs")
     parser.add_argument(
         "--cache",
@@ -82,16 +87,25 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print("--jobs must be >= 1", file=sys.stderr)
         return 2
+    try:
+        values = node_values(args.params_file, args.node_name)
+        config, settings = estimator_config(values), ReplaySettings.from_node(values)
+    except (OSError, ValueError) as err:
+        print(f"cannot use --params-file: {err}", file=sys.stderr)
+        return 2
     if args.published is not None:
-        evaluation = evaluate_published(args.paths, args.published, args.topic)
+        evaluation = evaluate_published(
+            args.paths, args.published, args.topic, threshold=config.threshold
+        )
     else:
-        try:
-            values = node_values(args.params_file, args.node_name)
-            config, settings = estimator_config(values), ReplaySettings.from_node(values)
-        except (OSError, ValueError) as err:
-            print(f"cannot use --params-file: {err}", file=sys.stderr)
-            return 2
         variants = (FULL,) if args.no_ablations else VARIANTS
+        if args.variants:
+            asked = [v.strip() for v in args.variants.split(",") if v.strip()]
+            unknown = sorted(set(asked) - set(VARIANTS))
+            if unknown:
+                print(f"unknown --variants {', '.join(unknown)}", file=sys.stderr)
+                return 2
+            variants = tuple(dict.fromkeys([FULL, *asked]))
         pictures = args.out is not None and not args.no_pictures
         evaluation = evaluate_offline(
             args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache

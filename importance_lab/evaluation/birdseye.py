@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import Colormap, Normalize
-from matplotlib.patches import Polygon
+from matplotlib.patches import Circle, Polygon
 
 from importance_lab.evaluation.labels import LabelRow
 from importance_node.core.types import ImportanceResult, TickInput
@@ -44,6 +44,7 @@ class SceneFrame:
     tick: TickInput
     result: ImportanceResult
     labels: tuple[LabelRow, ...]
+    highlight: str | None = None  # an object id ringed in red (failure gallery)
 
 
 def _corners(box: np.ndarray) -> np.ndarray:
@@ -69,6 +70,9 @@ def _draw_objects(ax: Axes, frame: SceneFrame, cmap: Colormap) -> None:
         c = _corners(box)
         ax.add_patch(Polygon(np.c_[-c[:, 1], c[:, 0]], closed=True, fc=cmap(value),
                              ec="black", lw=0.6, alpha=0.9, zorder=3))  # fmt: skip
+        if oid == frame.highlight:
+            ax.add_patch(Circle((-box[1], box[0]), 0.5 * float(np.hypot(box[3], box[4])) + 1.5,
+                                fill=False, ec="red", lw=2.0, zorder=7))  # fmt: skip
         row = truth.get(oid)
         if row is None:
             continue

@@ -4,17 +4,23 @@ A scene's records depend only on its bag, its labels file, the estimator configu
 and the replay settings, never on the other scenes (pooling happens afterwards), so a
 long evaluation can be resumed or extended without replaying finished scenes. The key
 hashes all of these, the bag and labels by name, size and modification time; anything
-changed is a miss. Only successful replays are stored; failures are always re-run.
+changed is a miss. The key also holds a digest of the code that makes the records (every
+source file of ``importance_node`` and ``msg_adapters`` and the evaluation modules that
+replay and join), so an estimator change never hands back records of older code. Only
+successful replays are stored; failures are always re-run.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
+import importance_node
+import msg_adapters
 from importance_lab.evaluation.labels import labels_path_for
 from importance_lab.evaluation.methods import ObjectRecord
 
@@ -25,6 +31,42 @@ def _fingerprint(path: Path) -> list[Any]:
             for p in files if p.exists()]  # fmt: skip
 
 
+# The evaluation modules whose code shapes a scene's records (besides the two packages).
+RECORD_MODULES = (
+    "cache.py",
+    "labels.py",
+    "methods.py",
+    "records.py",
+    "replay.py",
+    "runner.py",
+    "variants.py",
+)
+VERSION = 2
+
+
+def code_files() -> list[tuple[str, Path]]:
+    """(name, path) of every source file whose code shapes the records, in a fixed order."""
+    here = Path(__file__).resolve().parent
+    files = [(f"evaluation/{name}", here / name) for name in RECORD_MODULES]
+    for package in (importance_node, msg_adapters):
+        root = Path(str(package.__file__)).resolve().parent
+        files += [
+            (str(p.relative_to(root.parent)), p)
+            for p in sorted(root.rglob("*.py"))
+            if "__pycache__" not in p.parts
+        ]
+    return files
+
+
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """SHA-256 over the names and bytes of :func:`code_files` (once per process)."""
+    digest = hashlib.sha256()
+    for name, path in code_files():
+        digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
 def job_key(bag: Path, variant: str, config_flat: dict[str, Any], settings: Any) -> str:
     """Hex digest identifying one replay's inputs."""
     material = {
@@ -33,7 +75,8 @@ def job_key(bag: Path, variant: str, config_flat: dict[str, Any], settings: Any)
         "variant": variant,
         "config": config_flat,
         "settings": repr(settings),
-        "version": 1,
+        "code": code_digest(),
+        "version": VERSION,
     }
     text = json.dumps(material, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()

@@ -46,6 +46,9 @@ class ObjectRecord:
         None when the source (a recording of the node) does not carry it.
     :param perturbation_raw: ``-index`` of the earliest conflict, ``-K`` when none; None
         when not available.
+    :param marks: / ``annotators``: the label's marks out of N annotators.
+    :param removal: ... ``time_to_conflict``: the rest of the verdict
+        (:class:`~importance_lab.evaluation.records.ScoreDetails`); None from a recording.
     """
 
     scene: str
@@ -57,6 +60,15 @@ class ObjectRecord:
     importance: float
     removal_raw: float | None = None
     perturbation_raw: float | None = None
+    marks: int | None = None
+    annotators: int | None = None
+    removal: float | None = None
+    perturbation: float | None = None
+    proximity: float | None = None
+    interaction: float | None = None
+    interaction_raw: float | None = None
+    cause: str | None = None
+    time_to_conflict: float | None = None
 
 
 def minmax(values: FloatArray) -> FloatArray:

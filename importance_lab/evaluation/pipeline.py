@@ -17,6 +17,13 @@ from importance_lab.evaluation.birdseye import SceneFrame, draw_scene
 from importance_lab.evaluation.errors import BagReadError
 from importance_lab.evaluation.labels import SceneLabels
 from importance_lab.evaluation.methods import ObjectRecord
+from importance_lab.evaluation.outputs import (
+    GalleryItem,
+    format_operating_points,
+    gallery,
+    operating_points,
+    write_records_csv,
+)
 from importance_lab.evaluation.published import read_published
 from importance_lab.evaluation.records import scene_records
 from importance_lab.evaluation.replay import ReplaySettings
@@ -45,6 +52,7 @@ class Evaluation:
     failures: list[str]
     scenes: list[str]
     frames: Frames = field(default_factory=dict)
+    threshold: float = 0.5  # the published threshold the records were made with
 
     @property
     def exit_code(self) -> int:
@@ -73,7 +81,8 @@ def evaluate_offline(
         for v in variants
     ]
     got: Collected = collect(run_jobs(jobs, workers, stream))
-    return Evaluation(build_tables(got.records), got.records, got.failures, got.scenes, got.frames)
+    tables = build_tables(got.records)
+    return Evaluation(tables, got.records, got.failures, got.scenes, got.frames, config.threshold)
 
 
 def recording_for(bag: Path, recordings: Path, single: bool) -> Path:
@@ -85,9 +94,16 @@ def recording_for(bag: Path, recordings: Path, single: bool) -> Path:
 
 
 def evaluate_published(
-    paths: list[Path], recordings: Path, topic: str | None = None, stream: TextIO | None = None
+    paths: list[Path],
+    recordings: Path,
+    topic: str | None = None,
+    stream: TextIO | None = None,
+    threshold: float = 0.5,
 ) -> Evaluation:
-    """Score what the node published for each labelled bag (its recording)."""
+    """Score what the node published for each labelled bag (its recording).
+
+    :param threshold: the node's importance threshold, for the operating-point table.
+    """
     stream = stream or sys.stderr
     bags = find_bags(paths)
     records: list[ObjectRecord] = []
@@ -108,7 +124,7 @@ def evaluate_published(
         scenes.append(bag.name)
         stream.write(f"[{i}/{len(bags)}] {bag.name} published: {len(found)} objects\n")
     by_variant = {FULL: records} if records else {}
-    return Evaluation(build_tables(by_variant), by_variant, failures, scenes)
+    return Evaluation(build_tables(by_variant), by_variant, failures, scenes, threshold=threshold)
 
 
 def print_evaluation(evaluation: Evaluation, stream: TextIO | None = None) -> None:
@@ -116,6 +132,9 @@ def print_evaluation(evaluation: Evaluation, stream: TextIO | None = None) -> No
     stream = stream or sys.stdout
     for table in evaluation.tables:
         stream.write(format_text(table) + "\n\n")
+    points = operating_points(evaluation.records.get(FULL, []), evaluation.threshold)
+    if points:
+        stream.write(format_operating_points(points) + "\n\n")
     stream.write(f"scenes evaluated: {len(evaluation.scenes)}\n")
     if evaluation.failures:
         stream.write(f"FAILED ({len(evaluation.failures)}):\n")
@@ -140,17 +159,49 @@ def draw_pictures(
     return paths
 
 
+def write_gallery(
+    items: list[GalleryItem], frames: Frames, labels: dict[str, SceneLabels], out: Path
+) -> Path:
+    """``gallery.md`` listing each item and why, with its ringed bird's-eye picture
+    (pictures only where the frames were kept, i.e. not with ``--no-pictures``)."""
+    folder = out / "gallery"
+    folder.mkdir(parents=True, exist_ok=True)
+    lines = ["# Failure gallery (ours, live)", ""]
+    for n, item in enumerate(items, 1):
+        r = item.record
+        lines.append(f"## {n}. {item.kind}: {r.scene} object {r.object_id} ({r.object_class})")
+        frame = frames.get(r.scene, {}).get(r.stamp_ns)
+        if frame is not None:
+            rows = tuple(x for x in labels[r.scene].rows if x.annotation_stamp_ns == r.stamp_ns)
+            name = f"{n:02d}_{item.kind.replace(' ', '_')}_{r.scene}_{r.object_id}.png"
+            draw_scene(SceneFrame(r.scene, frame[0], frame[1], rows, r.object_id), folder / name)
+            lines.append(f"![{item.kind}](gallery/{name})")
+        lines += ["", item.why, ""]
+    path = out / "gallery.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
 def write_report(evaluation: Evaluation, out: Path, bags: list[Path], header: str = "") -> Path:
-    """Tables (md/csv/json), one PR-curve PNG per table, pictures and a summary."""
+    """Tables (md/csv/json) with the operating points, ``records.csv``, one PR-curve PNG
+    per table, pictures, the failure gallery and a summary."""
     out.mkdir(parents=True, exist_ok=True)
     write_tables(evaluation.tables, out)
+    full = evaluation.records.get(FULL, [])
+    points = operating_points(full, evaluation.threshold)
+    with (out / "tables.md").open("a") as f:
+        f.write("\n" + format_operating_points(points) + "\n")
+    write_records_csv(evaluation.records, out / "records.csv")
     for table in evaluation.tables:
         plot_pr_curves(table, out / f"pr_{table.key}.png")
+    labels: dict[str, SceneLabels] = {}
     if evaluation.frames:
         labels = {
             b.name: load_scene_labels(b) for b in find_bags(bags) if b.name in evaluation.frames
         }
         draw_pictures(evaluation.frames, labels, out / "scenes")
+    if full:
+        write_gallery(gallery(full, evaluation.threshold), evaluation.frames, labels, out)
     lines = [header, f"scenes evaluated: {len(evaluation.scenes)}", ""]
     lines += [f"FAILED: {f}" for f in evaluation.failures]
     (out / "summary.txt").write_text("\n".join(lines) + "\n")

@@ -8,6 +8,7 @@ labels, drops ignored objects (paper rule) and raises :class:`MissingFrameError`
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,25 @@ import numpy as np
 from importance_lab.evaluation.errors import MissingFrameError, MissingObjectError
 from importance_lab.evaluation.labels import SceneLabels
 from importance_lab.evaluation.methods import ObjectRecord
+
+
+@dataclass(frozen=True)
+class ScoreDetails:
+    """The rest of an object's verdict (offline replay only), for records and the gallery.
+
+    :param removal: / ``perturbation`` / ``proximity`` / ``interaction``: live-normalised
+        components in [0, 1]; ``interaction_raw`` the raw interaction score (NaN when off).
+    :param cause: the :class:`~importance_node.core.types.Cause` name, lower case.
+    :param time_to_conflict: [s], NaN when no conflict.
+    """
+
+    removal: float
+    perturbation: float
+    proximity: float
+    interaction: float
+    interaction_raw: float
+    cause: str
+    time_to_conflict: float
 
 
 @dataclass(frozen=True)
@@ -31,6 +51,7 @@ class ObjectOutput:
     importance: float
     removal_raw: float | None = None
     perturbation_raw: float | None = None
+    details: ScoreDetails | None = None
 
 
 FrameOutputs = dict[int, dict[str, ObjectOutput]]
@@ -70,6 +91,7 @@ def scene_records(labels: SceneLabels, outputs: FrameOutputs, source: str) -> li
         if label is None:
             continue
         out = outputs[r.annotation_stamp_ns][r.object_id]
+        extra = dataclasses.asdict(out.details) if out.details is not None else {}
         records.append(
             ObjectRecord(
                 scene=labels.scene,
@@ -81,6 +103,9 @@ def scene_records(labels: SceneLabels, outputs: FrameOutputs, source: str) -> li
                 importance=out.importance,
                 removal_raw=out.removal_raw,
                 perturbation_raw=out.perturbation_raw,
+                marks=r.marks,
+                annotators=r.annotators,
+                **extra,
             )
         )
     return records

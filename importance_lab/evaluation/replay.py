@@ -24,7 +24,12 @@ from rosbags.highlevel import AnyReader
 
 from importance_lab.bag.typestore import typestore
 from importance_lab.evaluation.errors import BagReadError, MissingTopicError
-from importance_lab.evaluation.records import FrameOutputs, ObjectOutput, as_float32
+from importance_lab.evaluation.records import (
+    FrameOutputs,
+    ObjectOutput,
+    ScoreDetails,
+    as_float32,
+)
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.types import ImportanceResult, InvalidInputError, TickInput
 from importance_node.estimator import ImportanceEstimator
@@ -86,6 +91,15 @@ def frame_outputs(tick: TickInput, result: ImportanceResult) -> dict[str, Object
             importance=as_float32(s.importance),
             removal_raw=float(s.removal_raw),
             perturbation_raw=float(s.perturbation_raw),
+            details=ScoreDetails(
+                removal=float(s.removal),
+                perturbation=float(s.perturbation),
+                proximity=float(s.proximity),
+                interaction=float(s.interaction),
+                interaction_raw=float(s.interaction_raw),
+                cause=s.cause.name.lower(),
+                time_to_conflict=float(s.time_to_conflict),
+            ),
         )
     return out
 

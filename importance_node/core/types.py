@@ -158,6 +158,8 @@ class ObjectScore:
     ``distance`` is the 2D distance from the ego origin to the box centre [m].
     ``object_variant`` / ``ego_variant`` name the two members of the conflicting pair
     (``OBJECT_FORECAST`` / ``NONE`` for the unperturbed ones; ``NONE`` when no conflict).
+    ``interaction`` is the normalised interaction score in [0, 1] (0 when
+    ``interaction.enabled`` is off) and ``interaction_raw`` its raw value (NaN when off).
     """
 
     id: str
@@ -176,6 +178,8 @@ class ObjectScore:
     skipped: str | None = None
     object_variant: Cause = Cause.NONE
     ego_variant: Cause = Cause.NONE
+    interaction: float = 0.0
+    interaction_raw: float = float("nan")
 
 
 @dataclass(frozen=True)
