@@ -167,7 +167,16 @@ class ImportanceEstimator:
                 clean.diagnostics.append("route too far from the ego: following the heading")
         if path is None:
             path = heading_path(ego_speed, float(tick.ego.yaw_rate), length, cfg.path_step)
-        return Scene(clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings)
+        rates = self._yaw_rates(tick, valid) if self.config.perturbation.turn_forecast else None
+        return Scene(
+            clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings, rates
+        )
+
+    def _yaw_rates(self, tick: TickInput, valid: list[int]) -> FloatArray:
+        """(M,) clamped history yaw rates, 0 where a track is too short or too slow."""
+        limit = self.config.perturbation.max_yaw_rate
+        rates = [self.histories.yaw_rate(tick.objects.ids[i]) for i in valid]
+        return np.clip(np.array([r or 0.0 for r in rates], dtype=np.float64), -limit, limit)
 
     def _result(
         self, tick: TickInput, clean: CleanTick, valid: list[int], raw: RawScores
@@ -221,7 +230,13 @@ class ImportanceEstimator:
             distance=float(dist),
             object_variant=OBJECT_CAUSES[int(raw.object_code[j])] if hit else Cause.NONE,
             ego_variant=EGO_CAUSES[int(raw.ego_code[j])] if hit else Cause.NONE,
+            interaction=_interaction(comb.interaction, j, 0.0),
+            interaction_raw=_interaction(raw.interaction_raw, j, 0.0),
         )
+
+
+def _interaction(values: FloatArray | None, j: int, off: float) -> float:
+    return off if values is None else float(values[j])
 
 
 def _explanation(raw: RawScores, j: int) -> Explanation:

@@ -85,7 +85,8 @@ def has_raw(records: list[ObjectRecord]) -> bool:
 
 
 def importance_score(records: list[ObjectRecord]) -> FloatArray:
-    """IS = max(RS / max RS, minmax VS) over the records, raw scores pooled (paper).
+    """IS = max(RS / max RS, minmax VS) over the records, raw scores pooled (paper), and
+    the weighted interaction score where the records carry one (0 in the paper's method).
 
     A NaN raw score means the component was not computed for that object (no LiDAR point
     for removal, or the counterfactual switched off by an ablation); it contributes 0 and
@@ -93,6 +94,8 @@ def importance_score(records: list[ObjectRecord]) -> FloatArray:
     """
     rs = np.array([r.removal_raw for r in records], dtype=np.float64)
     vs = np.array([r.perturbation_raw for r in records], dtype=np.float64)
+    # The weighted interaction score (an addition, in [0, 1] already) joins the max as is.
+    inter = np.array([r.interaction or 0.0 for r in records], dtype=np.float64)
     rs_norm, vs_norm = np.zeros_like(rs), np.zeros_like(vs)
     finite = np.isfinite(rs)
     rs_max = float(rs[finite].max()) if finite.any() else 0.0
@@ -100,7 +103,7 @@ def importance_score(records: list[ObjectRecord]) -> FloatArray:
         rs_norm[finite] = rs[finite] / rs_max
     finite = np.isfinite(vs)
     vs_norm[finite] = minmax(vs[finite])
-    return np.asarray(np.maximum(rs_norm, vs_norm))
+    return np.asarray(np.maximum(np.maximum(rs_norm, vs_norm), np.nan_to_num(inter)))
 
 
 def pedestrian_fallback(records: list[ObjectRecord], score: FloatArray) -> FloatArray:

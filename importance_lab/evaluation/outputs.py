@@ -122,7 +122,7 @@ def explain(record: m.ObjectRecord, threshold: float) -> str:
         if _nan(r.perturbation_raw):
             conflict = "not evaluated (no velocity yet)"
         parts.append(f"perturbation {conflict} -> {_opt(r.perturbation)}")
-    if r.interaction_raw is not None and not _nan(r.interaction_raw):
+    if r.interaction_raw and not _nan(r.interaction_raw):
         parts.append(f"interaction {r.interaction_raw:.3g} -> {_opt(r.interaction)}")
     if r.object_class in m.PEDESTRIAN_LIKE and r.proximity is not None:
         parts.append(f"proximity {r.proximity:.3f}")

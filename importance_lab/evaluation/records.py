@@ -23,7 +23,7 @@ class ScoreDetails:
     """The rest of an object's verdict (offline replay only), for records and the gallery.
 
     :param removal: / ``perturbation`` / ``proximity`` / ``interaction``: live-normalised
-        components in [0, 1]; ``interaction_raw`` the raw interaction score (NaN when off).
+        components in [0, 1]; ``interaction_raw`` the raw interaction score (0 when off).
     :param cause: the :class:`~importance_node.core.types.Cause` name, lower case.
     :param time_to_conflict: [s], NaN when no conflict.
     """

@@ -32,11 +32,24 @@ ABLATION_ROWS: dict[str, str] = {
     "no_ego_perturbations": "Ours w/o Ego vehicle Perturbations",
     "no_index_weighting": "Ours w/o Index based Weighting",
 }
+# additions beyond the paper (variants.ADDITION_SWITCHES): each row turns one of them off
+ADDITION_ROWS: dict[str, str] = {
+    "paper": "Paper configuration (every addition off)",
+    "no_footprint": "w/o footprint conflicts (centre distance)",
+    "no_speed_up_delta": "w/o speed-up delta (stopped stays stopped)",
+    "no_interaction": "w/o interaction score (ties at zero)",
+    "no_yield": "w/o yielding to crossing objects",
+    "no_queue": "w/o queue interaction",
+    "no_turn_forecast": "w/o turning forecasts (straight lines)",
+    "pedestrian_proximity": "pedestrians by proximity only (paper)",
+}
+VARIANT_ROWS: dict[str, str] = {**ABLATION_ROWS, **ADDITION_ROWS}
 
 # table key -> (title, split)
 TABLES: dict[str, tuple[str, str]] = {
     "all": ("All objects (paper Table I)", "all"),
     "ablations": ("Ablations, all objects (paper Table II)", "all"),
+    "ablations_live": ("Ablations, all objects, live normalization (as published)", "all"),
     "vehicles": ("Vehicles only (paper Table III)", "vehicles"),
     "pedestrians": ("Pedestrians only (paper Table IV)", "pedestrians"),
 }
@@ -90,9 +103,13 @@ def build_table(key: str, records: dict[str, list[m.ObjectRecord]]) -> Table:
     split_of = {name: m.subset(recs, split) for name, recs in records.items()}
     full = split_of.get(FULL)
     pooled = _pooled(with_pedestrians=split == "all")
+    ran = {v: t for v, t in VARIANT_ROWS.items() if v in records}
     if key == "ablations":
         rows = [_row(POOLED, full, pooled, True)]
-        rows += [_row(t, split_of.get(v), pooled, True) for v, t in ABLATION_ROWS.items()]
+        rows += [_row(t, split_of.get(v), pooled, True) for v, t in ran.items()]
+    elif key == "ablations_live":
+        rows = [_row(LIVE, full, m.ours_live)]
+        rows += [_row(t, split_of.get(v), m.ours_live) for v, t in ran.items()]
     else:
         rows = [
             _row(EVERYTHING, full, m.everything_important),
@@ -105,5 +122,6 @@ def build_table(key: str, records: dict[str, list[m.ObjectRecord]]) -> Table:
 
 def build_tables(records: dict[str, list[m.ObjectRecord]]) -> list[Table]:
     """All of :data:`TABLES`; the ablation table only when some ablation variant ran."""
-    keys = [k for k in TABLES if k != "ablations" or any(v in records for v in ABLATION_ROWS)]
+    some = any(v in records for v in VARIANT_ROWS)
+    keys = [k for k in TABLES if not k.startswith("ablations") or some]
     return [build_table(k, records) for k in keys]

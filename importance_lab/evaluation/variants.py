@@ -1,15 +1,18 @@
-"""Estimator runs behind the table rows: the full method and one switch per paper ablation.
+"""Estimator runs behind the table rows: the full method and one switch per ablation.
 
-Each ablation differs from the full method by exactly one :class:`EstimatorConfig` key
-(see :mod:`importance_node.core.config`); :func:`variant_config` builds it on top of the
-configuration being evaluated, so calibrated constants carry over to every row.
+Each paper ablation differs from the full method by exactly one :class:`EstimatorConfig`
+key (see :mod:`importance_node.core.config`); each addition beyond the paper has a row
+that sets its one key back to the paper's value (meaningful when the evaluated
+configuration switches it on, e.g. ``config/improved.yaml``), and ``paper`` sets all of
+them back at once. :func:`variant_config` builds a row on top of the configuration being
+evaluated, so calibrated constants carry over to every row.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from importance_lab.evaluation.tables import ABLATION_ROWS, FULL
+from importance_lab.evaluation.tables import ABLATION_ROWS, ADDITION_ROWS, FULL
 from importance_node.core.config import EstimatorConfig
 
 # variant name -> the one flat key it changes and its value
@@ -22,10 +25,28 @@ ABLATION_SWITCHES: dict[str, tuple[str, Any]] = {
     "no_ego_perturbations": ("perturbation.perturb_ego", False),
     "no_index_weighting": ("perturbation.index_weighting", False),
 }
-if set(ABLATION_SWITCHES) != set(ABLATION_ROWS):
-    raise RuntimeError("every ablation row of tables.ABLATION_ROWS needs a switch here")
+# addition row -> the one key it sets back to the paper's value
+ADDITION_SWITCHES: dict[str, tuple[str, Any]] = {
+    "no_footprint": ("perturbation.conflict_geometry", "centre"),
+    "no_speed_up_delta": ("perturbation.speed_up_delta", 0.0),
+    "no_interaction": ("interaction.enabled", False),
+    "no_yield": ("planner.yield_to_crossing", False),
+    "no_queue": ("interaction.queue", False),
+    "no_turn_forecast": ("perturbation.turn_forecast", False),
+    "pedestrian_proximity": ("pedestrian.method", "proximity"),
+}
+PAPER = "paper"
+if set(ABLATION_SWITCHES) != set(ABLATION_ROWS) or {*ADDITION_SWITCHES, PAPER} != set(
+    ADDITION_ROWS
+):
+    raise RuntimeError("every ablation row of tables.py needs a switch here")
 
-VARIANTS: tuple[str, ...] = (FULL, *ABLATION_SWITCHES)
+VARIANTS: tuple[str, ...] = (FULL, *ABLATION_SWITCHES, PAPER, *ADDITION_SWITCHES)
+
+
+def paper_config(base: EstimatorConfig) -> EstimatorConfig:
+    """``base`` with every addition beyond the paper back at the paper's value."""
+    return base.replace_flat(dict(ADDITION_SWITCHES.values()))
 
 
 def variant_config(base: EstimatorConfig, variant: str) -> EstimatorConfig:
@@ -35,5 +56,7 @@ def variant_config(base: EstimatorConfig, variant: str) -> EstimatorConfig:
     """
     if variant == FULL:
         return base
-    key, value = ABLATION_SWITCHES[variant]
+    if variant == PAPER:
+        return paper_config(base)
+    key, value = {**ABLATION_SWITCHES, **ADDITION_SWITCHES}[variant]
     return base.replace_flat({key: value})

@@ -24,6 +24,8 @@ class Scene:
     :param velocities: (M, 2) ground velocities in ego axes [m/s], 0 where unknown.
     :param has_velocity: (M,) whether a velocity (source or history) is known.
     :param headings: (M, 2) unit directions each object's lane change starts from.
+    :param yaw_rates: (M,) heading rates from the histories [rad/s] (0 where unknown),
+        None unless ``perturbation.turn_forecast``.
     """
 
     points: FloatArray
@@ -34,6 +36,7 @@ class Scene:
     velocities: FloatArray
     has_velocity: BoolArray
     headings: FloatArray
+    yaw_rates: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,9 @@ class RawScores:
     :param cause_ego_code: (M,) ego variant code of the pair the cause names.
     :param object_traj: (M, K, 2) the conflicting object trajectory (NaN if none).
     :param ego_traj: (M, K, 2) the conflicting ego trajectory (NaN if none).
+    :param interaction_raw: (M,) interaction score in (0, 1], None when switched off.
+    :param queue: indices of the objects queued ahead in the ego's lane, nearest first,
+        None unless ``interaction.queue``.
     """
 
     plan: FloatArray
@@ -63,3 +69,5 @@ class RawScores:
     cause_ego_code: IntArray
     object_traj: FloatArray
     ego_traj: FloatArray
+    interaction_raw: FloatArray | None = None
+    queue: IntArray | None = None

@@ -15,6 +15,22 @@ Paper ablations as configurations (all other keys at their defaults):
 * without lane change: ``perturbation.lane_change = False``
 * without ego perturbations: ``perturbation.perturb_ego = False``
 * without index weighting: ``perturbation.index_weighting = False``
+
+Additions beyond the paper, each off by default (so the defaults are the paper's method;
+``config/improved.yaml`` switches them on, :mod:`importance_lab.evaluation.variants` has
+one ablation row per switch):
+
+* ``perturbation.conflict_geometry = "footprint"``: conflicts by oriented-box gap
+  (``static_gap`` / ``moving_gap``) at first contact instead of centre distance;
+* ``perturbation.speed_up_delta > 0``: the speed-up adds this speed, so a stopped agent
+  (object or ego) sped up actually moves (the ego along its path);
+* ``interaction.enabled``: a continuous footprint / time closeness score joins the max,
+  so no object ties at zero (:mod:`importance_node.scoring.interaction`);
+* ``planner.yield_to_crossing``: the planner also stops for objects whose forecast
+  crosses its path ahead of it (junction foes), not only for points in its corridor;
+* ``perturbation.turn_forecast``: objects turning (yaw rate from their history) are
+  forecast on a circle arc instead of a straight line;
+* ``interaction.queue``: importance passes along a queue in the ego's lane.
 """
 
 from __future__ import annotations
@@ -28,6 +44,7 @@ from importance_node.core.flat import FlatValue, build, coerce, flatten
 
 PLANNER_KINDS = ("idm", "torchscript")
 REMOVAL_NORMS = ("frobenius", "squared")
+CONFLICT_GEOMETRIES = ("centre", "footprint")
 PEDESTRIAN_METHODS = ("proximity", "counterfactual", "max")
 CLASS_NAMES = ("unknown", "vehicle", "pedestrian", "cyclist")
 
@@ -97,6 +114,9 @@ class PlannerConfig:
     path_step: float = 1.0
     route_max_offset: float = 10.0
     route_join_distance: float = 3.0
+    yield_to_crossing: bool = False
+    yield_margin: float = 1.0
+    yield_time: float = 1.0
 
     def __post_init__(self) -> None:
         s = "planner"
@@ -110,7 +130,8 @@ class PlannerConfig:
                 raise ValueError(f"planner.{name} must be >= 1, got {getattr(self, name)}")
         for name in _PLANNER_POSITIVE:
             _positive(s, name, getattr(self, name))
-        for name in ("min_gap", "corridor_margin", "ground_clearance", "route_join_distance"):
+        for name in ("min_gap", "corridor_margin", "ground_clearance", "route_join_distance",
+                     "yield_margin", "yield_time"):  # fmt: skip
             _non_negative(s, name, getattr(self, name))
         if self.max_obstacle_height <= self.ground_clearance:
             raise ValueError("planner.max_obstacle_height must exceed planner.ground_clearance")
@@ -168,13 +189,24 @@ class PerturbationConfig:
     moving_distance: float = 2.5
     static_speed: float = 0.8
     min_heading_speed: float = 0.5
+    conflict_geometry: str = "centre"
+    static_gap: float = 0.3
+    moving_gap: float = 0.5
+    speed_up_delta: float = 0.0
+    turn_forecast: bool = False
+    max_yaw_rate: float = 0.6
 
     def __post_init__(self) -> None:
         s = "perturbation"
         for name in ("speed_up_factor", "lane_width", "static_distance", "moving_distance"):
             _positive(s, name, getattr(self, name))
-        for name in ("lane_change_delay", "static_speed", "min_heading_speed"):
+        _positive(s, "max_yaw_rate", self.max_yaw_rate)
+        for name in ("lane_change_delay", "static_speed", "min_heading_speed", "speed_up_delta"):
             _non_negative(s, name, getattr(self, name))
+        _one_of(s, "conflict_geometry", self.conflict_geometry, CONFLICT_GEOMETRIES)
+        for name in ("static_gap", "moving_gap"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"perturbation.{name} must be finite")
         if not 0.0 < self.lane_change_angle_deg < 90.0:
             raise ValueError("perturbation.lane_change_angle_deg must be in (0, 90)")
         if self.hard_stop_index < 0:
@@ -194,6 +226,39 @@ class PedestrianConfig:
         for name in self.classes:
             _one_of("pedestrian", "classes", name, CLASS_NAMES)
         _positive("pedestrian", "proximity_range", self.proximity_range)
+
+
+@dataclass(frozen=True)
+class InteractionConfig:
+    """The interaction score (:mod:`importance_node.scoring.interaction`), off by default.
+
+    ``importance = max(counterfactual, weight * interaction) + tie_break * exp(-d /
+    tie_break_distance)``: the last term only orders objects the rest scores alike.
+    ``queue``: an object queued ahead in the ego's lane (centre within ``queue_lateral``
+    of the path, heading along it) keeps at least ``queue_decay`` times the importance
+    of the queued object behind it (the ego's leader passes its leader's braking on).
+    """
+
+    enabled: bool = False
+    weight: float = 0.5
+    gap_scale: float = 2.0
+    time_scale: float = 3.0
+    tie_break: float = 1e-3
+    tie_break_distance: float = 30.0
+    queue: bool = False
+    queue_decay: float = 0.8
+    queue_lateral: float = 1.75
+
+    def __post_init__(self) -> None:
+        _positive("interaction", "queue_lateral", self.queue_lateral)
+        if not 0.0 <= self.queue_decay <= 1.0:
+            raise ValueError("interaction.queue_decay must be in [0, 1]")
+        for name in ("gap_scale", "time_scale", "tie_break_distance"):
+            _positive("interaction", name, getattr(self, name))
+        for name in ("weight", "tie_break"):
+            _non_negative("interaction", name, getattr(self, name))
+        if self.weight > 1.0 or self.tie_break > 0.1:
+            raise ValueError("interaction.weight must be <= 1 and tie_break <= 0.1")
 
 
 @dataclass(frozen=True)
@@ -258,6 +323,7 @@ class EstimatorConfig:
     removal: RemovalConfig = field(default_factory=RemovalConfig)
     perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
     pedestrian: PedestrianConfig = field(default_factory=PedestrianConfig)
+    interaction: InteractionConfig = field(default_factory=InteractionConfig)
     normalization: NormalizationConfig = field(default_factory=NormalizationConfig)
     history: HistoryConfig = field(default_factory=HistoryConfig)
     input: InputConfig = field(default_factory=InputConfig)

@@ -52,3 +52,17 @@ class ObjectHistories:
         if span <= 0.0:
             return None
         return np.array([(x1 - x0) / span, (y1 - y0) / span])
+
+    def yaw_rate(self, oid: str, min_travel: float = 0.3) -> float | None:
+        """Heading change rate [rad/s] of the track (first half vs second half of it), or
+        None with fewer than 3 entries or less than ``min_travel`` metres in a half."""
+        track = self._tracks.get(oid)
+        if track is None or len(track) < 3:
+            return None
+        (t0, x0, y0), (_, xm, ym), (t1, x1, y1) = track[0], track[len(track) // 2], track[-1]
+        a, b = np.array([xm - x0, ym - y0]), np.array([x1 - xm, y1 - ym])
+        if min(np.hypot(*a), np.hypot(*b)) < min_travel:
+            return None
+        turn = float(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b))
+        span = 0.5 * (t1 - t0) * 1e-9
+        return turn / span if span > 0.0 else None

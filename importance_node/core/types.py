@@ -158,8 +158,8 @@ class ObjectScore:
     ``distance`` is the 2D distance from the ego origin to the box centre [m].
     ``object_variant`` / ``ego_variant`` name the two members of the conflicting pair
     (``OBJECT_FORECAST`` / ``NONE`` for the unperturbed ones; ``NONE`` when no conflict).
-    ``interaction`` is the normalised interaction score in [0, 1] (0 when
-    ``interaction.enabled`` is off) and ``interaction_raw`` its raw value (NaN when off).
+    ``interaction`` is the weighted interaction score that enters the max, in [0, 1] (0
+    when ``interaction.enabled`` is off), ``interaction_raw`` its raw value (0 when off).
     """
 
     id: str
@@ -179,7 +179,7 @@ class ObjectScore:
     object_variant: Cause = Cause.NONE
     ego_variant: Cause = Cause.NONE
     interaction: float = 0.0
-    interaction_raw: float = float("nan")
+    interaction_raw: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -219,5 +219,9 @@ class IdmPlanner:
 
     def plan(self, batch: ObservationBatch) -> torch.Tensor:
         gap, v_lead = self.leaders(batch)
+        if self.cfg.yield_to_crossing:
+            from importance_node.planner.yielding import with_foes
+
+            gap, v_lead = with_foes(batch, gap, v_lead, self.cfg)
         dist = idm_rollout(gap, v_lead, max(batch.ego_speed, 0.0), self.cfg)
         return along_path(batch.path, batch.path_step, dist)

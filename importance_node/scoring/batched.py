@@ -8,9 +8,9 @@ import torch
 from importance_node.core.batch import RawScores, Scene
 from importance_node.core.config import EstimatorConfig
 from importance_node.planner.base import ObservationBatch, Planner
+from importance_node.scoring.interaction import find_conflicts, queue_order
 from importance_node.scoring.membership import box_membership
 from importance_node.scoring.perturbation import (
-    earliest_conflicts,
     ego_variants,
     object_variants,
     variant_codes,
@@ -85,6 +85,7 @@ def score_batched(
     index = torch.full((n_obj,), -1, dtype=torch.int64)
     o_code = e_code = c_o = c_e = torch.zeros(n_obj, dtype=torch.int64)
     o_traj, e_traj = nan_traj, nan_traj.clone()
+    inter = None
     if pc.enabled and n_obj:
         times = config.planner.dt * torch.arange(1, n_k + 1, dtype=torch.float64, device=device)
         o_codes, e_codes = variant_codes(pc, pc.perturb_objects), variant_codes(pc, pc.perturb_ego)
@@ -95,10 +96,14 @@ def score_batched(
             times,
             o_codes,
             pc,
+            None if scene.yaw_rates is None else torch.as_tensor(scene.yaw_rates, device=device),
         )
-        egos = ego_variants(plan, scene.speed, e_codes, pc)
+        egos = ego_variants(plan, scene.speed, e_codes, pc, batch.path, scene.path_step, times)
         usable = torch.as_tensor(scene.has_velocity, device=device)
-        idx, ov, ev, name_o, name_e = earliest_conflicts(objs, static, usable, egos, pc)
+        picked, inter = find_conflicts(
+            objs, static, usable, egos, scene, batch.path, times, config
+        )
+        idx, ov, ev, name_o, name_e = picked
         index = torch.where(usable, idx, -1).cpu()
         o_code = torch.as_tensor(o_codes)[ov.cpu()]
         e_code = torch.as_tensor(e_codes)[ev.cpu()]
@@ -119,4 +124,6 @@ def score_batched(
         cause_ego_code=np.asarray(c_e.numpy(), dtype=np.int64),
         object_traj=o_traj.numpy(),
         ego_traj=e_traj.numpy(),
+        interaction_raw=None if inter is None else inter.cpu().numpy(),
+        queue=queue_order(scene, config) if config.interaction.queue else None,
     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +23,7 @@ class Combined:
     perturbation_raw: FloatArray
     proximity: FloatArray
     causes: list[Cause]
+    interaction: FloatArray | None = None
 
 
 def perturbation_raw(index: IntArray, steps: int, index_weighting: bool) -> FloatArray:
@@ -46,21 +48,49 @@ def normalize(
     return removal, np.nan_to_num(pert, nan=0.0)
 
 
+def along_queue(
+    importance: FloatArray, queue: IntArray, decay: float
+) -> tuple[FloatArray, BoolArray]:
+    """Each queued object keeps at least ``decay`` x the importance of the one behind it;
+    also which objects took their importance from the queue."""
+    out = importance.copy()
+    for behind, ahead in itertools.pairwise(queue.tolist()):
+        out[ahead] = max(out[ahead], decay * out[behind])
+    return out, np.asarray(out > importance, dtype=bool)
+
+
 def combine(
     raw: RawScores, distance: FloatArray, is_pedestrian: BoolArray, config: EstimatorConfig
 ) -> Combined:
     """importance = max(normalised removal, normalised perturbation); pedestrians per
-    ``pedestrian.method`` (proximity ``clip(1 - d / proximity_range, 0, 1)``)."""
+    ``pedestrian.method`` (proximity ``clip(1 - d / proximity_range, 0, 1)``).
+
+    With ``interaction.enabled`` the weighted interaction score joins the max and the
+    tie-break term is added (see :class:`~importance_node.core.config.InteractionConfig`).
+    """
     steps = raw.plan.shape[0]
     p_raw = perturbation_raw(raw.conflict_index, steps, config.perturbation.index_weighting)
     removal, pert = normalize(raw.removal_raw, p_raw, config)
     counterfactual = np.maximum(removal, pert)
+    ic = config.interaction
+    inter = None
+    if ic.enabled and raw.interaction_raw is not None:
+        inter = ic.weight * np.nan_to_num(raw.interaction_raw, nan=0.0)
+        counterfactual = np.maximum(counterfactual, inter)
     proximity = np.clip(1.0 - distance / config.pedestrian.proximity_range, 0.0, 1.0)
     method = config.pedestrian.method
     ped_value = proximity if method == "proximity" else counterfactual
     if method == "max":
         ped_value = np.maximum(counterfactual, proximity)
     importance = np.where(is_pedestrian, ped_value, counterfactual)
+    queued = np.zeros(len(importance), dtype=bool)
+    if raw.queue is not None and len(raw.queue) > 1:
+        importance, queued = along_queue(importance, raw.queue, config.interaction.queue_decay)
+    if ic.enabled:
+        # Orders objects the rest scores alike (e.g. far ones): nearer first.
+        importance = np.minimum(
+            importance + ic.tie_break * np.exp(-distance / ic.tie_break_distance), 1.0
+        )
     causes = []
     for i in range(len(importance)):
         by_proximity = is_pedestrian[i] and method != "counterfactual"
@@ -68,8 +98,12 @@ def combine(
             causes.append(Cause.NONE)
         elif by_proximity and (method == "proximity" or proximity[i] >= counterfactual[i]):
             causes.append(Cause.PROXIMITY)
+        elif queued[i]:
+            causes.append(Cause.PROXIMITY)  # passed on along the queue ahead
+        elif inter is not None and inter[i] > max(removal[i], pert[i]):
+            causes.append(Cause.PROXIMITY)  # closeness in time and footprint
         elif removal[i] >= pert[i]:
             causes.append(Cause.REMOVAL)
         else:
             causes.append(pair_cause(int(raw.cause_object_code[i]), int(raw.cause_ego_code[i])))
-    return Combined(importance, removal, pert, p_raw, proximity, causes)
+    return Combined(importance, removal, pert, p_raw, proximity, causes, inter)

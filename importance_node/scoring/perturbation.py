@@ -15,6 +15,7 @@ import torch
 
 from importance_node.core.config import PerturbationConfig
 from importance_node.core.types import Cause
+from importance_node.planner.idm import along_path
 
 FORECAST, HARD_STOP, SPEED_UP, LANE_LEFT, LANE_RIGHT = range(5)
 OBJECT_CAUSES = (
@@ -74,15 +75,20 @@ def object_variants(
     times: torch.Tensor,
     codes: list[int],
     cfg: PerturbationConfig,
+    yaw_rate: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Object trajectories per variant and whether each variant is static.
 
     :param pos: (M, 2) current centres [m]; ``vel``: (M, 2) [m/s]; ``heading``: (M, 2)
         unit vectors the lane change is measured from; ``times``: (K,) [s].
+    :param yaw_rate: (M,) [rad/s]: forecast and speed-up follow a circle arc (constant
+        speed and turn rate) instead of a straight line; None: straight (the paper).
     :returns: (M, V, K, 2) trajectories and (M, V) bool static flags.
     """
     speed = torch.linalg.vector_norm(vel, dim=1)
     forecast = pos[:, None] + vel[:, None] * times[None, :, None]
+    if yaw_rate is not None:
+        forecast = arc(pos, vel, yaw_rate, times)
     k_stop = min(cfg.hard_stop_index, times.shape[0] - 1)
     normal = torch.stack([-heading[:, 1], heading[:, 0]], dim=1)
     trajs, static = [], []
@@ -94,8 +100,13 @@ def object_variants(
             trajs.append(forecast[:, k_stop : k_stop + 1].expand_as(forecast))
             static.append(torch.ones_like(speed, dtype=torch.bool))
         elif code == SPEED_UP:
-            trajs.append(pos[:, None] + cfg.speed_up_factor * vel[:, None] * times[None, :, None])
-            static.append(speed * cfg.speed_up_factor < cfg.static_speed)
+            # speed_up_delta (0 in the paper) makes a stopped agent move along its heading
+            fast = cfg.speed_up_factor * vel + cfg.speed_up_delta * heading
+            if yaw_rate is None:
+                trajs.append(pos[:, None] + fast[:, None] * times[None, :, None])
+            else:
+                trajs.append(arc(pos, fast, yaw_rate, times))
+            static.append(speed * cfg.speed_up_factor + cfg.speed_up_delta < cfg.static_speed)
         else:
             side = 1.0 if code == LANE_LEFT else -1.0
             s = speed[:, None] * times[None]
@@ -107,6 +118,24 @@ def object_variants(
             )
             static.append(speed < cfg.static_speed)
     return torch.stack(trajs, dim=1), torch.stack(static, dim=1)
+
+
+def arc(
+    pos: torch.Tensor, vel: torch.Tensor, omega: torch.Tensor, times: torch.Tensor
+) -> torch.Tensor:
+    """(M, K, 2) positions at constant speed and turn rate ``omega`` (M,) from ``vel``."""
+    speed = torch.linalg.vector_norm(vel, dim=1)
+    theta = torch.atan2(vel[:, 1], vel[:, 0])[:, None]
+    w = omega[:, None]
+    straight = w.abs() < 1e-4
+    w_safe = torch.where(straight, torch.ones_like(w), w)
+    turned = theta + w * times[None]
+    r = speed[:, None] / w_safe
+    dx = torch.where(straight, speed[:, None] * times[None] * torch.cos(theta),
+                     r * (torch.sin(turned) - torch.sin(theta)))  # fmt: skip
+    dy = torch.where(straight, speed[:, None] * times[None] * torch.sin(theta),
+                     r * (torch.cos(theta) - torch.cos(turned)))  # fmt: skip
+    return pos[:, None] + torch.stack([dx, dy], dim=-1)
 
 
 def _segment_directions(seg: torch.Tensor, seg_len: torch.Tensor) -> torch.Tensor:
@@ -135,10 +164,37 @@ def ego_lane_change(
     return poly[i] + (lon - cum[i])[:, None] * direction + side * lat[:, None] * normal
 
 
-def ego_variants(
-    plan: torch.Tensor, speed: float, codes: list[int], cfg: PerturbationConfig
+def ego_speed_up(
+    plan: torch.Tensor,
+    path: torch.Tensor,
+    path_step: float,
+    times: torch.Tensor,
+    cfg: PerturbationConfig,
 ) -> torch.Tensor:
-    """(V, K, 2) ego trajectories per variant code from the (K, 2) plan."""
+    """The plan sped up along the reference path: arclength ``factor * s + delta * t``.
+
+    The plan follows ``path`` (the IDM planner drives along it), so its arclength is the
+    polyline length from the ego origin; ``times`` (K,) are the waypoint times [s].
+    """
+    poly = torch.cat([torch.zeros_like(plan[:1]), plan], dim=0)
+    s = torch.cumsum(torch.linalg.vector_norm(poly[1:] - poly[:-1], dim=1), 0)
+    return along_path(path, path_step, cfg.speed_up_factor * s + cfg.speed_up_delta * times)
+
+
+def ego_variants(
+    plan: torch.Tensor,
+    speed: float,
+    codes: list[int],
+    cfg: PerturbationConfig,
+    path: torch.Tensor | None = None,
+    path_step: float = 1.0,
+    times: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """(V, K, 2) ego trajectories per variant code from the (K, 2) plan.
+
+    With ``speed_up_delta > 0``, a ``path`` and ``times``, the speed-up follows the path
+    (:func:`ego_speed_up`); otherwise it scales the plan (the authors' way).
+    """
     k_stop = min(cfg.hard_stop_index, plan.shape[0] - 1)
     out = []
     for code in codes:
@@ -146,6 +202,10 @@ def ego_variants(
             out.append(plan)
         elif code == HARD_STOP:
             out.append(plan[k_stop : k_stop + 1].expand_as(plan))
+        elif (
+            code == SPEED_UP and cfg.speed_up_delta > 0 and path is not None and times is not None
+        ):
+            out.append(ego_speed_up(plan, path, path_step, times, cfg))
         elif code == SPEED_UP:
             out.append(cfg.speed_up_factor * plan)
         else:
@@ -175,14 +235,21 @@ def earliest_conflicts(
         variant positions of the best pair; (M,) object and (M,) ego variant positions
         of the pair the cause is named after.
     """
-    n_obj, n_ov, n_k = objects.shape[0], objects.shape[1], objects.shape[2]
-    n_ev = ego.shape[0]
+    n_k = objects.shape[2]
     diff = objects[:, :, None] - ego[None, None]
     dist = torch.sqrt((diff * diff).sum(-1))
     k_min = torch.argmin(dist, dim=-1)
     d_min = dist.gather(-1, k_min[..., None]).squeeze(-1)
     tau = torch.where(static, cfg.static_distance, cfg.moving_distance)[:, :, None]
-    index = torch.where(d_min < tau, k_min, n_k)
+    return pick_earliest(torch.where(d_min < tau, k_min, n_k), usable, n_k)
+
+
+def pick_earliest(
+    index: torch.Tensor, usable: torch.Tensor, n_k: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The earliest pair and the pair the cause is named after (see
+    :func:`earliest_conflicts`) from (M, Vo, Ve) conflict indices (K when none)."""
+    n_obj, n_ov, n_ev = index.shape
     # (M, Ve, Vo), ego-major: object variants against the actual plan come first.
     index = torch.where(usable[:, None, None], index, n_k).transpose(1, 2)
     best = torch.argmin(index.reshape(n_obj, n_ev * n_ov), dim=1)
