@@ -106,7 +106,7 @@ def _random_tick(seed: int):
                 size=PEDESTRIAN if ped else (4.6, 1.9, 1.5),
                 cls=ObjectClass.PEDESTRIAN if ped else ObjectClass.VEHICLE,
                 n_points=int(rng.integers(0, 200)),
-            )  # fmt: skip
+            )
         )
     return make_tick(actors, ego_speed=float(rng.uniform(0, 10)), seed=seed)
 
