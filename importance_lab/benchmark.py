@@ -90,8 +90,12 @@ def run_grid(
     reference_repeats: int,
     reference: bool = True,
     on_case: Callable[[Case], None] | None = None,
+    config: EstimatorConfig | None = None,
 ) -> list[Case]:
-    """All cases of the grid, batched first then the reference (fewer repeats)."""
+    """All cases of the grid, batched first then the reference (fewer repeats).
+
+    :param config: the estimator configuration timed (default: the defaults).
+    """
     cases: list[Case] = []
     for n_thr in threads:
         for n_obj in objects:
@@ -100,7 +104,8 @@ def run_grid(
                     [("reference", reference_repeats, 1)] if reference else []
                 )
                 for impl, n_rep, n_warm in todo:
-                    cases.append(measure(impl, n_thr, n_obj, n_pts, n_rep, warmup=n_warm))
+                    case = measure(impl, n_thr, n_obj, n_pts, n_rep, warmup=n_warm, config=config)
+                    cases.append(case)
                     if on_case is not None:
                         on_case(cases[-1])
     return cases

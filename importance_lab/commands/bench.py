@@ -19,6 +19,8 @@ from importance_lab.benchmark import (
     run_grid,
     to_json,
 )
+from importance_lab.evaluation.params import NODE_NAME, node_values
+from importance_node.parameters import estimator_config
 
 
 def _ints(text: str) -> tuple[int, ...]:
@@ -45,6 +47,14 @@ def register(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="8 and 64 objects, 30k and 120k points, 1 thread, few repeats",
     )
+    parser.add_argument(
+        "--params-file",
+        type=Path,
+        action="append",
+        help="node parameter YAML whose estimator keys are timed (repeatable, in order, e.g. "
+        "config/estimator.yaml config/improved.yaml); the reference then is not run, as "
+        "it implements only the paper's method",
+    )
     parser.add_argument("--output", type=Path, default=None, help="write results as JSON here")
     parser.set_defaults(func=run)
 
@@ -69,9 +79,15 @@ def run(args: argparse.Namespace) -> int:
         line = f"  {name} points={case.points}: p50 {case.p50_ms:.2f} ms"
         print(line, file=sys.stderr, flush=True)
 
-    cases = run_grid(
-        objects, points, threads, repeats, ref_repeats, not args.no_reference, progress
-    )
+    config = None
+    if args.params_file:
+        try:
+            config = estimator_config(node_values(args.params_file, NODE_NAME))
+        except (OSError, ValueError) as err:
+            print(f"cannot use --params-file: {err}", file=sys.stderr)
+            return 2
+    reference = not args.no_reference and config is None
+    cases = run_grid(objects, points, threads, repeats, ref_repeats, reference, progress, config)
     print(format_table(cases))
     if args.output is not None:
         args.output.parent.mkdir(parents=True, exist_ok=True)

@@ -61,23 +61,19 @@ def footprint_gap(
     :param ego: (Ve, K, 2) centres; ``ego_dir``: (Ve, K, 2); ``ego_half``: half sizes.
     :returns: (M, Vo, Ve, K).
     """
-    c = obj[:, :, None] - ego[None, None]
-    a_o, a_e = obj_dir[:, :, None], ego_dir[None, None]
-    n_o = torch.stack([-a_o[..., 1], a_o[..., 0]], dim=-1)
-    n_e = torch.stack([-a_e[..., 1], a_e[..., 0]], dim=-1)
-    cos = (a_o * a_e).sum(-1).abs()
-    sin = (n_o * a_e).sum(-1).abs()
+    # Components instead of (..., 2) reductions: torch sums over a size-2 axis are slow.
+    cx = obj[:, :, None, :, 0] - ego[None, None, :, :, 0]
+    cy = obj[:, :, None, :, 1] - ego[None, None, :, :, 1]
+    ox, oy = obj_dir[:, :, None, :, 0], obj_dir[:, :, None, :, 1]
+    ex, ey = ego_dir[None, None, :, :, 0], ego_dir[None, None, :, :, 1]
+    cos = (ox * ex + oy * ey).abs()
+    sin = (ox * ey - oy * ex).abs()
     lo, wo = obj_half[:, 0, None, None, None], obj_half[:, 1, None, None, None]
     le, we = ego_half
-    sep = torch.stack(
-        [
-            (c * a_e).sum(-1).abs() - le - (lo * cos + wo * sin),
-            (c * n_e).sum(-1).abs() - we - (lo * sin + wo * cos),
-            (c * a_o).sum(-1).abs() - lo - (le * cos + we * sin),
-            (c * n_o).sum(-1).abs() - wo - (le * sin + we * cos),
-        ]
-    )
-    return sep.amax(0)
+    gap = (cx * ex + cy * ey).abs() - le - (lo * cos + wo * sin)
+    gap = torch.maximum(gap, (cy * ex - cx * ey).abs() - we - (lo * sin + wo * cos))
+    gap = torch.maximum(gap, (cx * ox + cy * oy).abs() - lo - (le * cos + we * sin))
+    return torch.maximum(gap, (cy * ox - cx * oy).abs() - wo - (le * sin + we * cos))
 
 
 def footprint_index(gap: torch.Tensor, static: torch.Tensor, cfg: EstimatorConfig) -> torch.Tensor:
