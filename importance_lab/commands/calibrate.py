@@ -55,6 +55,12 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="candidate quantiles of the removal scores for normalization.removal_max "
         "(1.0 = the paper's max); the best live AP on the calibration set wins",
     )
+    parser.add_argument(
+        "--target-recall",
+        type=float,
+        help="pick the highest threshold reaching this recall on the calibration set "
+        "(default: the F1-maximizing threshold)",
+    )
     parser.set_defaults(func=run)  # fmt: skip
 
 
@@ -68,9 +74,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         if not all(0.0 < q <= 1.0 for q in args.removal_quantiles):
             raise ValueError("--removal-quantiles must be in (0, 1]")
+        if args.target_recall is not None and not 0.0 < args.target_recall <= 1.0:
+            raise ValueError("--target-recall must be in (0, 1]")
         result = calibrate(
-            args.paths, base, max(1, args.jobs), None, settings, tuple(args.removal_quantiles)
-        )
+            args.paths, base, max(1, args.jobs), None, settings,
+            tuple(args.removal_quantiles), args.target_recall,
+        )  # fmt: skip
     except ValueError as err:
         print(f"calibration failed: {err}", file=sys.stderr)
         return 1

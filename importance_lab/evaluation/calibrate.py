@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -42,6 +42,7 @@ class Calibration:
     failures: list[str]
     quantile: float = 1.0
     candidates: tuple[tuple[float, float, float], ...] = ()  # (quantile, removal_max, AP)
+    target_recall: float | None = None
 
 
 def fit_constants(
@@ -76,6 +77,18 @@ def f1_threshold(y_true: np.ndarray, score: np.ndarray) -> float:
     return float((best + (lower.max() if lower.size else 0.0)) / 2.0)
 
 
+def recall_threshold(y_true: np.ndarray, score: np.ndarray, target: float) -> float:
+    """The highest threshold flagging at least ``target`` of the important objects,
+    midway to the next lower score (an operating point asked for by the consumer)."""
+    positives = np.sort(score[y_true.astype(bool)])[::-1]
+    if positives.size == 0:
+        raise ValueError("no important object in the calibration set: threshold undefined")
+    k = max(1, math.ceil(target * positives.size - 1e-9))
+    best = float(positives[k - 1])
+    lower = score[score < best]
+    return float((best + (lower.max() if lower.size else 0.0)) / 2.0)
+
+
 def calibrate(
     paths: list[Path],
     base: EstimatorConfig,
@@ -83,11 +96,13 @@ def calibrate(
     stream: TextIO | None = None,
     settings: ReplaySettings | None = None,
     quantiles: tuple[float, ...] = QUANTILES,
+    target_recall: float | None = None,
 ) -> Calibration:
     """A replay for the raw scores, then one per ``removal_max`` candidate (quantiles of
     the removal scores, :func:`fit_constants`); the candidate whose live importance has
     the best AP on the calibration set wins (ties: the larger quantile, i.e. closer to the
-    paper), and its F1-maximizing threshold is taken.
+    paper), and its F1-maximizing threshold is taken (or, with ``target_recall``, the
+    highest threshold reaching that recall on the calibration set).
 
     :raises ValueError: when no scene could be replayed or nothing is labelled important.
     """
@@ -111,22 +126,44 @@ def calibrate(
     assert best is not None  # quantiles is never empty
     _, q, values, live, scenes = best
     y_true, score = labels_of(live), ours_live(live)
-    values["threshold"] = min(1.0, max(0.0, f1_threshold(y_true, score)))
+    thr = (
+        f1_threshold(y_true, score)
+        if target_recall is None
+        else recall_threshold(y_true, score, target_recall)
+    )
+    values["threshold"] = min(1.0, max(0.0, thr))
     final = base.replace_flat(values)
     f1 = compute_scores(y_true, score).f1
-    return Calibration(final, values, scenes, f1, len(live), failures, q, tuple(tried))
+    return Calibration(
+        final, values, scenes, f1, len(live), failures, q, tuple(tried), target_recall
+    )
+
+
+def estimator_switches(calibration: Calibration) -> dict[str, Any]:
+    """The calibrated configuration's keys that differ from the defaults, besides the
+    fitted ones: the constants hold only for the estimator they were fitted with."""
+    defaults = EstimatorConfig().to_flat()
+    flat = calibration.config.to_flat()
+    return {k: v for k, v in flat.items() if v != defaults[k] and k not in calibration.values}
 
 
 def write_calibration(calibration: Calibration, path: Path, node: str = NODE_NAME) -> Path:
-    """The fitted keys as a ``--params-file`` YAML naming the calibration scenes."""
+    """The fitted keys, and the non-default estimator keys they were fitted with, as a
+    ``--params-file`` YAML naming the calibration scenes."""
+    switches = estimator_switches(calibration)
+    rule = ("F1-maximizing" if calibration.target_recall is None
+            else f"highest reaching recall {calibration.target_recall:g}")  # fmt: skip
     comment = "\n".join([
         "Live normalization constants and importance threshold fitted by 'importance calibrate'",
         f"on {calibration.n} labelled objects; OT-F1 on that set {calibration.f1:.3f};",
-        f"removal_max = the {calibration.quantile:g} quantile of the positive removal scores.",
+        f"removal_max = the {calibration.quantile:g} quantile of the positive removal scores;",
+        f"threshold: the {rule} one on that set.",
+        "Estimator keys it was fitted with (non-default): "
+        + (", ".join(sorted(switches)) or "none") + ".",
         "Evaluate on other scenes: 'importance eval' warns about any scene listed here.",
         f"{SCENES_COMMENT} {' '.join(calibration.scenes)}",
     ])  # fmt: skip
-    return write_params(path, calibration.values, comment, node)
+    return write_params(path, {**switches, **calibration.values}, comment, node)
 
 
 def calibration_scenes(path: Path) -> set[str]:

@@ -129,3 +129,30 @@ def test_cli_writes_records_gallery_and_operating_points(scene_bag, tmp_path, ca
 def test_cli_variants_option_rejects_unknown_names(scene_bag, capsys):
     assert main(["eval", str(scene_bag), "--variants", "nope", "-j", "1"]) == 2
     assert "unknown --variants nope" in capsys.readouterr().err
+
+
+def test_recall_threshold_flags_the_target_share_of_positives():
+    import numpy as np
+
+    from importance_lab.evaluation.calibrate import recall_threshold
+
+    y = np.array([1, 1, 1, 1, 0, 0])
+    score = np.array([0.9, 0.8, 0.4, 0.1, 0.5, 0.05])
+    assert recall_threshold(y, score, 0.5) == pytest.approx((0.8 + 0.5) / 2)
+    assert recall_threshold(y, score, 0.75) == pytest.approx((0.4 + 0.1) / 2)
+    assert recall_threshold(y, score, 1.0) == pytest.approx((0.1 + 0.05) / 2)
+
+
+def test_calibration_carries_the_switches_it_was_fitted_with(scene_bag, tmp_path):
+    from importance_lab.evaluation.params import config_from_params, write_params
+
+    extra = tmp_path / "switches.yaml"
+    write_params(extra, {"interaction.enabled": True,
+                         "perturbation.conflict_geometry": "footprint"}, "test")  # fmt: skip
+    out = tmp_path / "calibration.yaml"
+    argv = ["calibrate", str(scene_bag), "--out", str(out), "-j", "1", "--params-file",
+            str(extra), "--removal-quantiles", "1", "--target-recall", "1.0"]  # fmt: skip
+    assert main(argv) == 0
+    config = config_from_params([out])  # the calibration alone gives the fitted estimator
+    assert config.interaction.enabled and config.perturbation.conflict_geometry == "footprint"
+    assert "highest reaching recall 1" in out.read_text()
