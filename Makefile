@@ -8,7 +8,7 @@ export ROS_LOG_DIR := $(CURDIR)/build/roslog
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 BIN := $(VENV)/bin
 
-.PHONY: all env demo test lint bench clean
+.PHONY: all env demo test lint bench clean eval-sets heldout-report
 all: test
 
 env:
@@ -25,6 +25,15 @@ lint: env
 
 bench: env
 	@$(BIN)/importance bench
+
+# The evaluation protocol (docs/evaluation.md): named scene sets, then before/after tables.
+SETS ?= /tmp/importance_sets
+SET_COUNT ?= 20
+eval-sets: env
+	@tools/eval_sets.sh $(SETS) $(SET_COUNT)
+
+heldout-report: env
+	@tools/heldout_report.sh $(SETS) reports/heldout grid spider city
 
 clean:
 	rm -rf build install log reports .pytest_cache .mypy_cache .ruff_cache

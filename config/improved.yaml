@@ -14,4 +14,4 @@ importance_estimator:
         enabled: true
         queue: true
       pedestrian:
-        method: "max"
+        method: "counterfactual"

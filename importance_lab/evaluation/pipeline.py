@@ -8,6 +8,8 @@ one folder. Failures are listed by scene and error name and make the exit status
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -191,6 +193,8 @@ def write_report(evaluation: Evaluation, out: Path, bags: list[Path], header: st
     points = operating_points(full, evaluation.threshold)
     with (out / "tables.md").open("a") as f:
         f.write("\n" + format_operating_points(points) + "\n")
+    rows = [dataclasses.asdict(p) for p in points]
+    (out / "operating_points.json").write_text(json.dumps(rows, indent=2) + "\n")
     write_records_csv(evaluation.records, out / "records.csv")
     for table in evaluation.tables:
         plot_pr_curves(table, out / f"pr_{table.key}.png")

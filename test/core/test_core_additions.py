@@ -30,7 +30,7 @@ IMPROVED = {
     "perturbation.turn_forecast": True,
     "interaction.enabled": True,
     "interaction.queue": True,
-    "pedestrian.method": "max",
+    "pedestrian.method": "counterfactual",
 }
 
 
