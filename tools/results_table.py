@@ -62,7 +62,8 @@ def main(argv: list[str]) -> int:
             rows = {r["method"]: r for r in tables[key]["rows"]}
             live = rows.get(LIVE, {})
             p = operating_point(records["full"], key, float(thr))
-            print(f"| {name} | {key} | {live.get('n')} ({live.get('n_positive')}) | "
+            n, n_pos = int(live.get("n", 0)), int(live.get("n_positive", 0))
+            print(f"| {name} | {key} | {n} ({n_pos}) | "
                   f"{_cell(rows, INVERSE_DISTANCE)} | {_cell(rows, LIVE)} | "
                   f"{_cell(rows, POOLED)} | {p.precision:.3f} / {p.recall:.3f} |")  # fmt: skip
         if "ablations_live" in tables:

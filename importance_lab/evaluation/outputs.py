@@ -143,14 +143,15 @@ def _opt(v: float | None) -> str:
 def gallery(records: list[m.ObjectRecord], threshold: float, count: int = 8) -> list[GalleryItem]:
     """The ``count`` worst misses and ``count`` worst false alarms of the live importance.
 
-    Misses: important objects by ascending importance (nearer first on ties, the ones a
-    distance rule would have caught); false alarms: unimportant ones by descending
-    importance (nearer first on ties).
+    Misses: important objects the published flag leaves out, by ascending importance
+    (nearer first on ties, the ones a distance rule would have caught); false alarms:
+    unimportant ones it flags, by descending importance (nearer first on ties).
     """
     score = m.ours_live(records)
     dist = np.array([r.distance for r in records])
-    pos = [i for i, r in enumerate(records) if r.label == 1]
-    neg = [i for i, r in enumerate(records) if r.label == 0]
+    flag = (score >= threshold) & (score > 0.0)
+    pos = [i for i, r in enumerate(records) if r.label == 1 and not flag[i]]
+    neg = [i for i, r in enumerate(records) if r.label == 0 and flag[i]]
     misses = sorted(pos, key=lambda i: (score[i], dist[i]))[:count]
     alarms = sorted(neg, key=lambda i: (-score[i], dist[i]))[:count]
     items = [GalleryItem("miss", records[i], explain(records[i], threshold)) for i in misses]

@@ -58,8 +58,7 @@ def test_gallery_orders_worst_misses_and_false_alarms():
     assert [(i.kind, i.record.object_id) for i in items] == [
         ("miss", "c"),
         ("miss", "b"),
-        ("false alarm", "d"),
-        ("false alarm", "e"),
+        ("false alarm", "d"),  # e (0.1) is not flagged at 0.5: no false alarm
     ]
     assert "importance 0.000" in items[0].why and "marked by 5/5" in items[0].why
 
@@ -121,8 +120,9 @@ def test_cli_writes_records_gallery_and_operating_points(scene_bag, tmp_path, ca
     rows = list(csv.DictReader((out / "records.csv").open()))
     assert len(rows) == 4 and all(r["variant"] == "full" for r in rows)
     md = (out / "gallery.md").read_text()
-    assert "miss" in md and "![" in md
-    assert any((out / "gallery").glob("*.png"))
+    items = md.count("\n## ")
+    assert md.startswith("# Failure gallery") and md.count("![") == items
+    assert len(list((out / "gallery").glob("*.png"))) == items
     assert "Published flag" in (out / "tables.md").read_text()
 
 
