@@ -61,6 +61,11 @@ def register(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="replay only the full method (no ablation rows)",
     )
+    parser.add_argument(
+        "--variants",
+        help="comma-separated estimator variants to replay (default: all; 'full' is "
+        f"always included): {', '.join(VARIANTS)}",
+    )
     parser.add_argument("--no-pictures", action="store_true", help="skip bird's-eye PNGs")
     parser.add_argument(
         "--cache",
@@ -108,8 +113,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> tuple[Evaluation, Path | None] | None:
     """The evaluation and the calibration file the node would take by default."""
-    if args.published is not None:
-        return evaluate_published(args.paths, args.published, args.topic), None
     try:
         values, calibration = resolve(args.params_file, args.node_name)
         print(calibration.note)
@@ -117,7 +120,19 @@ def _evaluate(args: argparse.Namespace) -> tuple[Evaluation, Path | None] | None
     except (OSError, ValueError) as err:
         print(f"cannot use --params-file: {err}", file=sys.stderr)
         return None
+    if args.published is not None:
+        published = evaluate_published(
+            args.paths, args.published, args.topic, threshold=config.threshold
+        )
+        return published, calibration.path
     variants = (FULL,) if args.no_ablations else VARIANTS
+    if args.variants:
+        asked = [v.strip() for v in args.variants.split(",") if v.strip()]
+        unknown = sorted(set(asked) - set(VARIANTS))
+        if unknown:
+            print(f"unknown --variants {', '.join(unknown)}", file=sys.stderr)
+            return None
+        variants = tuple(dict.fromkeys([FULL, *asked]))
     pictures = args.out is not None and not args.no_pictures
     evaluation = evaluate_offline(
         args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache

@@ -16,8 +16,8 @@ from importance_node.core import geometry
 from importance_node.core.batch import IntArray, RawScores, ScoringInput
 from importance_node.core.config import EstimatorConfig
 from importance_node.planner.base import ObservationBatch, Planner
+from importance_node.scoring.interaction import find_conflicts, queue_order
 from importance_node.scoring.perturbation import (
-    earliest_conflicts,
     ego_variants,
     object_variants,
     variant_codes,
@@ -169,6 +169,11 @@ def score_batched(
             "member_point": pt,
             "object_codes": np.asarray(o_codes, dtype=np.int64),
             "ego_codes": np.asarray(e_codes, dtype=np.int64),
+            **(
+                {}
+                if inputs.yaw_rates is None
+                else {"yaw_rates": inputs.yaw_rates.astype(np.float64, copy=False)}
+            ),
         },
         device,
     )
@@ -181,14 +186,24 @@ def score_batched(
     index = torch.full((n_obj,), -1, dtype=torch.int64, device=device)
     o_code = e_code = c_o = c_e = torch.zeros(n_obj, dtype=torch.int64, device=device)
     o_traj, e_traj = nan_traj, nan_traj.clone()
+    inter = None
     if pc.enabled and n_obj:
         times = config.planner.dt * torch.arange(1, n_k + 1, dtype=torch.float64, device=device)
         objs, static = object_variants(
-            batch.boxes[:, :2], batch.velocities, t["headings"], times, o_codes, pc
+            batch.boxes[:, :2],
+            batch.velocities,
+            t["headings"],
+            times,
+            o_codes,
+            pc,
+            t.get("yaw_rates"),
         )
-        egos = ego_variants(plan, inputs.speed, e_codes, pc)
+        egos = ego_variants(plan, inputs.speed, e_codes, pc, batch.path, inputs.path_step, times)
         usable = t["has_velocity"]
-        idx, ov, ev, name_o, name_e = earliest_conflicts(objs, static, usable, egos, pc)
+        picked, inter = find_conflicts(
+            objs, static, usable, egos, t["boxes"], t["headings"], batch.path, times, config
+        )
+        idx, ov, ev, name_o, name_e = picked
         index = torch.where(usable, idx, -1)
         o_table, e_table = t["object_codes"], t["ego_codes"]
         o_code, e_code, c_o, c_e = o_table[ov], e_table[ev], o_table[name_o], e_table[name_e]
@@ -196,18 +211,19 @@ def score_batched(
         rows = torch.arange(n_obj, device=device)
         o_traj = torch.where(hit[:, None, None], objs[rows, ov], nan_traj)
         e_traj = torch.where(hit[:, None, None], egos[ev], nan_traj)
-    out = to_host(
-        {
-            "plan": plan,
-            "removal_raw": raw,
-            "removal_plans": cf_plans,
-            "conflict_index": index,
-            "object_code": o_code,
-            "ego_code": e_code,
-            "cause_object_code": c_o,
-            "cause_ego_code": c_e,
-            "object_traj": o_traj,
-            "ego_traj": e_traj,
-        }
-    )
-    return RawScores(**out)
+    results = {
+        "plan": plan,
+        "removal_raw": raw,
+        "removal_plans": cf_plans,
+        "conflict_index": index,
+        "object_code": o_code,
+        "ego_code": e_code,
+        "cause_object_code": c_o,
+        "cause_ego_code": c_e,
+        "object_traj": o_traj,
+        "ego_traj": e_traj,
+    }
+    if inter is not None:
+        results["interaction_raw"] = inter
+    queue = queue_order(inputs, config) if config.interaction.queue else None
+    return RawScores(**to_host(results), queue=queue)
