@@ -1,7 +1,7 @@
 # The estimator with the additions beyond the paper switched on (importance_node.core.config
 # module docstring; docs/evaluation.md). Load after config/estimator.yaml and before
 # config/calibration.yaml. Each key has an ablation row in importance_lab/evaluation/variants.py.
-importance_estimator:
+/**:
   ros__parameters:
     estimator:
       planner:
