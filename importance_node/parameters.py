@@ -21,8 +21,9 @@ ament_index_python, else the source tree's). Values given explicitly (``--params
 without arguments runs calibrated, and ``importance eval`` / ``calibrate`` resolve the
 same way (:func:`resolved_values`).
 
-``config/estimator.yaml`` mirrors these names and defaults one for one, except the
-calibrated keys (:data:`CALIBRATED_KEYS`), which it lists as comments so that it never
+``config/estimator.yaml`` mirrors these names and defaults one for one, except the keys
+the shipped calibration carries (the calibrated constants, :data:`CALIBRATED_KEYS`, and the
+estimator switches they were fitted with), which it lists as comments so that it never
 overrides the calibration.
 """
 

@@ -41,10 +41,12 @@ def test_yaml_mirrors_every_parameter_and_default() -> None:
     text = (ROOT / "config" / "estimator.yaml").read_text()
     params = _flatten(yaml.safe_load(text)["/**"]["ros__parameters"])
     defaults = all_defaults()
-    # The calibrated keys are left to calibration_file: listed as comments only.
-    assert sorted(params) == sorted(set(defaults) - set(CALIBRATED_KEYS))
+    # Every key the shipped calibration carries (the fitted constants and the estimator
+    # switches they were fitted with) is left to calibration_file: a comment only.
+    left = set(CALIBRATED_KEYS) | set(load_calibration("").values)
+    assert sorted(params) == sorted(set(defaults) - left)
     comments = [ln.strip() for ln in text.splitlines() if ln.strip().startswith("#")]
-    for name in CALIBRATED_KEYS:
+    for name in sorted(left):
         leaf = name.split(".")[-1]
         assert any(c.startswith((f"# {leaf}: ", f"#   {leaf}: ")) for c in comments), name
         defaults.pop(name)
@@ -52,7 +54,7 @@ def test_yaml_mirrors_every_parameter_and_default() -> None:
         assert params[name] == value and type(params[name]) is type(value), name
     estimator_keys = {k for k in defaults if k.startswith(ESTIMATOR_PREFIX)}
     expected = {ESTIMATOR_PREFIX + k for k in EstimatorConfig().to_flat()}
-    assert expected - set(CALIBRATED_KEYS) == estimator_keys
+    assert expected - left == estimator_keys
 
 
 def test_yaml_comments_give_units_for_node_parameters() -> None:
