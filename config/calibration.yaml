@@ -1,10 +1,10 @@
 # Live normalization constants and importance threshold fitted by 'importance calibrate'
-# on 238 labelled objects; OT-F1 on that set 0.775;
-# removal_max = the 0.4 quantile of the positive removal scores;
+# on 696 labelled objects; OT-F1 on that set 0.736;
+# removal_max = the 0.3 quantile of the positive removal scores;
 # threshold: the highest reaching recall 0.8 one on that set.
 # Estimator keys it was fitted with (non-default): interaction.enabled, interaction.queue, pedestrian.method, perturbation.conflict_geometry, perturbation.speed_up_delta, perturbation.turn_forecast, planner.yield_to_crossing.
 # Evaluate on other scenes: 'importance eval' warns about any scene listed here.
-# calibrated on scenes: scene_502_000 scene_502_001 scene_502_002 scene_502_003 scene_502_004 scene_502_005 scene_502_006 scene_502_007 scene_502_008 scene_502_009 scene_502_010 scene_502_011 scene_502_012 scene_502_013 scene_502_014 scene_502_015 scene_502_016 scene_502_017 scene_502_018 scene_502_019
+# calibrated on scenes: scene_101_000 scene_101_001 scene_101_002 scene_101_003 scene_101_004 scene_101_005 scene_101_006 scene_101_007 scene_101_008 scene_101_009 scene_101_010 scene_101_011 scene_101_012 scene_101_013 scene_101_014 scene_101_015 scene_101_016 scene_101_017 scene_101_018 scene_101_019 scene_102_000 scene_102_001 scene_102_002 scene_102_003 scene_102_004 scene_102_005 scene_102_006 scene_102_007 scene_103_000 scene_103_001 scene_103_002 scene_103_003 scene_103_004 scene_103_005 scene_301_000 scene_301_001 scene_301_002 scene_301_003 scene_301_004 scene_301_005 scene_301_006 scene_301_007
 /**:
   ros__parameters:
     estimator:
@@ -14,7 +14,7 @@
       normalization:
         perturbation_max: 0.0
         perturbation_min: -20.0
-        removal_max: 4.376057941419609
+        removal_max: 7.328696522820901
       pedestrian:
         method: counterfactual
       perturbation:
@@ -23,4 +23,4 @@
         turn_forecast: true
       planner:
         yield_to_crossing: true
-      threshold: 0.05350572429597378
+      threshold: 0.6506971418857574
