@@ -15,11 +15,14 @@ BIN=$ROOT/.venv/bin
 V=paper,no_footprint,no_speed_up_delta,no_interaction,no_yield,no_queue,no_turn_forecast,pedestrian_proximity
 mkdir -p "$OUT"
 git -C "$ROOT" show c34a37b:config/calibration.yaml >"$OUT/calibration_before.yaml"
+# The node's defaults now come from the installed calibration (with the additions it was
+# fitted with): "before" switches that off, so it is the paper's method with its constants.
+printf '/**:\n  ros__parameters:\n    calibration_file: none\n' >"$OUT/uncalibrated.yaml"
 thr() { grep -E '^ +threshold:' "$1" | awk '{print $2}'; }
 ARGS=()
 for kind in "${KINDS[@]}"; do
   "$BIN/importance" eval "$SETS/$kind" --params-file "$ROOT/config/estimator.yaml" \
-    --params-file "$OUT/calibration_before.yaml" --no-ablations --no-pictures -j 2 \
+    --params-file "$OUT/uncalibrated.yaml" --params-file "$OUT/calibration_before.yaml" --no-ablations --no-pictures -j 2 \
     --out "$OUT/before_$kind" >"$OUT/before_$kind.txt" 2>&1 || true
   "$BIN/importance" eval "$SETS/$kind" --params-file "$ROOT/config/estimator.yaml" \
     --params-file "$ROOT/config/calibration.yaml" --variants "$V" -j 2 \
