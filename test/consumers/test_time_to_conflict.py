@@ -36,10 +36,10 @@ def test_only_perturbation_causes_carry_a_time(cause: Cause) -> None:
 
 
 @pytest.mark.slow
-def test_scene_1_002_has_no_finite_ttc_without_a_conflicting_perturbation(
+def test_scene_1_001_has_no_finite_ttc_without_a_conflicting_perturbation(
     repo_root: Path,
 ) -> None:
-    bag = repo_root / "bags" / "scene_1_002"
+    bag = repo_root / "bags" / "scene_1_001"
     finite_before = finite_after = perturbation_times = 0
     for tick, result in replay_ticks(bag, EstimatorConfig()):
         msg = object_importance_array_from_result(result, tick.objects, "ego_vehicle")

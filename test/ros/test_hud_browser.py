@@ -15,6 +15,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
 
 import pytest
@@ -80,12 +81,18 @@ class Listener:
         rclpy.shutdown(context=self.context)
 
 
+def _fixed1(value: float) -> str:
+    """``Number.prototype.toFixed(1)``: the exact binary value rounded half up (times to
+    conflict are multiples of 0.25 s, so 1.25 shows as 1.3, where Python's format gives 1.2)."""
+    return str(Decimal(value).quantize(Decimal("0.1"), rounding=ROUND_HALF_UP))
+
+
 def expected_entries(msg: ObjectImportanceArray, count: int = 5) -> list[str]:
     """The page's list for one result, written independently of the page's script."""
     important = sorted((o for o in msg.objects if o.important), key=lambda o: -o.importance)
     texts = []
     for o in important[:count]:
-        ttc = f", TTC {o.time_to_conflict:.1f} s" if math.isfinite(o.time_to_conflict) else ""
+        ttc = f", TTC {_fixed1(o.time_to_conflict)} s" if math.isfinite(o.time_to_conflict) else ""
         texts.append(f"{class_words(o.object_class)} {o.id} ({o.importance:.2f}): "
                      f"{cause_words(o.cause)}{ttc}")  # fmt: skip
     return texts
