@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import socket
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -72,7 +73,8 @@ def write_bag(
         raise FileExistsError(f"bag {path} already exists")
     # The bag is built as <parent>/.partial-<pid>/<name>/ so that its storage file already
     # has its final name (rosbags names it after the folder), then renamed into place.
-    staging = path.parent / f".partial-{os.getpid()}"
+    # (host and pid: workers on several machines may share the folder)
+    staging = path.parent / f".partial-{socket.gethostname()}-{os.getpid()}"
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)
     try:

@@ -13,22 +13,18 @@ from __future__ import annotations
 import math
 import shutil
 import tempfile
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from importance_lab.scenes import ego as ego_mod
-from importance_lab.scenes import sim
+from importance_lab.distributed import Executor, LocalExecutor
 from importance_lab.scenes.bag_writer import scan, write_bag
 from importance_lab.scenes.demand import DemandOptions
 from importance_lab.scenes.episode import (
     Episode,
     SceneSettings,  # re-exported: part of this module's interface
     clip_frames,
-    log_drive,
-    make_episode,
     route_near,
     steps,
 )
@@ -38,10 +34,8 @@ from importance_lab.scenes.ground_truth.rollouts import Tracked, all_rollouts
 from importance_lab.scenes.index import (
     LabelRow,
     SceneRecord,
-    index_csv,
     label_class,
     labels_csv,
-    read_index,
     write_text_atomic,
 )
 from importance_lab.scenes.lidar import LidarConfig, LidarModel
@@ -111,109 +105,69 @@ def generate_scenes(
     settings: SceneSettings | None = None,
     annotators: Sequence[Annotator] = DEFAULT_ANNOTATORS,
     log: Callable[[str], None] = print,
+    executor: Executor | None = None,
 ) -> list[SceneRecord]:
     """Generate up to ``count`` scenes into ``out_dir`` (bags, labels, ``index.csv``).
 
     Scenes are named ``scene_<seed>_<n>``; a folder with an ``index.csv`` from another
-    seed is extended (its index keeps the earlier rows).
+    seed is extended (its index keeps the earlier rows). A run of this seed that was cut
+    short (its ``.generate-seed<seed>.json`` journal is left) is resumed when started
+    again with the same settings. Episodes and clips run as tasks on ``executor`` (default:
+    one after the other in this process); the scenes are the same on any executor
+    (:mod:`importance_lab.scenes.parallel`).
 
     :raises NetworkError: on a missing or malformed network.
     :raises SceneError: when no usable clip was found (nothing is written then).
+    :raises FileExistsError: when the folder holds a finished run of this seed, or an
+        unfinished one with other settings.
     """
+    from importance_lab.scenes.parallel import GenerationJob, run_generation
+
     network, demand = network or NetworkOptions(), demand or DemandOptions()
-    settings, model = settings or SceneSettings(), LidarModel(lidar or LidarConfig())
+    settings, lidar = settings or SceneSettings(), lidar or LidarConfig()
     if count < 1:
         raise ValueError("count must be >= 1")
     if len(annotators) < 5:
         raise ValueError("at least 5 annotators are needed")
-    out_dir = Path(out_dir)
-    records: list[SceneRecord] = []
-    # A folder that already holds scenes gets more: its index is kept and extended.
-    earlier = read_index(out_dir / "index.csv") if (out_dir / "index.csv").is_file() else []
-    if any(r.scene.startswith(f"scene_{seed}_") for r in earlier):
-        raise FileExistsError(f"{out_dir} already holds scenes of seed {seed}")
-    counts: dict[str, int] = {}
-    problems: list[str] = []
-    episodes = settings.max_episodes or 3 * count + 2
     with tempfile.TemporaryDirectory(prefix="scenes-") as tmp:
-        work = Path(tmp)
-        net = prepare_network(network, work, seed)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        try:
-            for e in range(episodes):
-                if len(records) >= count:
-                    break
-                ep = make_episode(e, seed, net, demand, work, log)
-                try:
-                    log_drive(ep, settings, work)
-                except SceneError as exc:  # e.g. the ego found no way into the traffic
-                    problems.append(str(exc))
-                    log(f"skipped episode {e}: {exc}")
-                    continue
-                cands = ego_mod.candidates(ep.log, settings.record_s, settings.horizon_s)
-                limit = min(settings.clips_per_episode, count - len(records))
-                gap = steps(settings.min_clip_gap_s)
-                rng = np.random.default_rng(ep.seed)
-                for k, maneuver in ego_mod.select_clips(cands, counts, limit, rng, gap):
-                    t0 = time.perf_counter()
-                    try:
-                        rec = _make_scene(
-                            out_dir,
-                            ep,
-                            k,
-                            maneuver,
-                            len(records),
-                            network,
-                            model,
-                            settings,
-                            annotators,
-                            seed,
-                            work,
-                        )
-                    except SceneError as exc:  # this clip only; nothing of it was written
-                        problems.append(str(exc))
-                        log(f"skipped a {maneuver} clip of episode {e}: {exc}")
-                        rec = None
-                    if rec is None:  # unusable, or nobody near the ego to label
-                        counts[maneuver] -= 1
-                        continue
-                    records.append(rec)
-                    write_text_atomic(out_dir / "index.csv", index_csv(earlier + records))
-                    log(
-                        f"{rec.scene}: {maneuver}, {rec.labelled} labelled, "
-                        f"{rec.important} important, {time.perf_counter() - t0:.1f} s"
-                    )
-        finally:
-            sim.close()
-    if not records:
-        why = f" ({problems[-1]})" if problems else ""
-        raise SceneError(f"seed {seed} gave no usable clip in {episodes} episode(s){why}")
-    if len(records) < count:
-        log(f"only {len(records)} of {count} scenes found in {episodes} episodes")
-    return records
+        net = prepare_network(network, Path(tmp), seed)
+        job = GenerationJob(Path(out_dir), seed, count, network, net.name, net.read_bytes(),
+                            demand, lidar, settings, tuple(annotators))  # fmt: skip
+    return run_generation(job, executor or LocalExecutor(), log)
 
 
-def _make_scene(
+def label_clip(
+    ep: Episode,
+    k: int,
+    settings: SceneSettings,
+    annotators: Sequence[Annotator],
+    state: Path,
+) -> tuple[list[Frame], dict[str, int]]:
+    """Record clip ``k`` of the episode and label its annotation frame (saved to ``state``).
+
+    :raises SceneError: when the clip cannot be re-simulated or labelled.
+    """
+    frames = clip_frames(ep, k, settings, state)
+    last = frames[-1]
+    return frames, label_frame(state, last.ego, last.actors, settings, annotators)
+
+
+def finish_scene(
     out: Path,
+    name: str,
     ep: Episode,
     k: int,
     maneuver: str,
-    n: int,
+    frames: list[Frame],
+    marks: dict[str, int],
     network: NetworkOptions,
     model: LidarModel,
     settings: SceneSettings,
     annotators: Sequence[Annotator],
     seed: int,
-    work: Path,
-) -> SceneRecord | None:
-    """Record, label and write one clip; None when no object is within the label radius."""
-    name = f"scene_{seed}_{n:03d}"
-    state = work / f"{name}.state.xml"
-    frames = clip_frames(ep, k, settings, state)
+) -> SceneRecord:
+    """Write the bag and labels of a labelled clip (each atomically) and its index row."""
     last = frames[-1]
-    marks = label_frame(state, last.ego, last.actors, settings, annotators)
-    if not marks:
-        return None
     rows, _ = _write_scene(name, out, ep, k, frames, marks, model, settings, len(annotators), seed)
     try:
         write_text_atomic(out / f"{name}.labels.csv", labels_csv(rows))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import socket
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -61,7 +62,8 @@ class SceneRecord:
 
 def write_text_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` via a temporary file in the same folder."""
-    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    # host and pid: workers on several machines may write into one shared folder
+    tmp = path.with_name(f".{path.name}.partial-{socket.gethostname()}-{os.getpid()}")
     try:
         tmp.write_text(text)
         os.replace(tmp, path)
