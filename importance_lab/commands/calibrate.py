@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+from importance_lab.distributed import add_ray_argument, ray_executor
 from importance_lab.evaluation.calibrate import (
     QUANTILES,
     calibrate,
@@ -55,6 +56,7 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="candidate quantiles of the removal scores for normalization.removal_max "
         "(1.0 = the paper's max); the best live AP on the calibration set wins",
     )
+    add_ray_argument(parser)
     parser.set_defaults(func=run)  # fmt: skip
 
 
@@ -68,10 +70,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         if not all(0.0 < q <= 1.0 for q in args.removal_quantiles):
             raise ValueError("--removal-quantiles must be in (0, 1]")
-        result = calibrate(
-            args.paths, base, max(1, args.jobs), None, settings, tuple(args.removal_quantiles)
-        )
-    except ValueError as err:
+        with ray_executor(args.ray) as executor:
+            result = calibrate(args.paths, base, max(1, args.jobs), None, settings,
+                               tuple(args.removal_quantiles), executor)  # fmt: skip
+    except (ValueError, ConnectionError) as err:
         print(f"calibration failed: {err}", file=sys.stderr)
         return 1
     print(describe(result))

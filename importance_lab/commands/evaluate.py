@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+from importance_lab.distributed import add_ray_argument, ray_executor
 from importance_lab.evaluation.calibrate import overlap_warning
 from importance_lab.evaluation.params import NODE_NAME, node_values
 from importance_lab.evaluation.pipeline import (
@@ -75,6 +76,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", type=Path, help="write the report (tables, curves, pictures) here"
     )
+    add_ray_argument(parser)
     parser.set_defaults(func=run)  # fmt: skip
 
 
@@ -93,9 +95,15 @@ def run(args: argparse.Namespace) -> int:
             return 2
         variants = (FULL,) if args.no_ablations else VARIANTS
         pictures = args.out is not None and not args.no_pictures
-        evaluation = evaluate_offline(
-            args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
-        )
+        try:
+            with ray_executor(args.ray) as executor:
+                evaluation = evaluate_offline(
+                    args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache,
+                    executor=executor,
+                )  # fmt: skip
+        except ConnectionError as err:
+            print(f"cannot join the Ray cluster: {err}", file=sys.stderr)
+            return 2
     print_evaluation(evaluation)
     for path in args.params_file or []:
         warning = overlap_warning(path, evaluation.scenes)

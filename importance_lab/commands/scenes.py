@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from importance_lab.distributed import add_ray_argument
+
 
 def register(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="scenes_command", metavar="ACTION", required=True)
@@ -49,6 +51,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     gen.add_argument("--clips-per-episode", type=int, default=3)
     gen.add_argument("--max-cf-objects", type=int, default=12)
     gen.add_argument("--min-hits", type=int, default=5, help="LiDAR hits for a detection")
+    add_ray_argument(gen)
     gen.set_defaults(func=run)
     stats = sub.add_parser("stats", help="label distribution of a generated folder")
     stats.add_argument("folder", type=Path, help="folder with index.csv and labels")
@@ -67,10 +70,12 @@ def run_stats(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from importance_lab.distributed import ray_executor
     from importance_lab.scenes.demand import DemandOptions
     from importance_lab.scenes.generate import SceneSettings, generate_scenes
     from importance_lab.scenes.lidar import LidarConfig
     from importance_lab.scenes.network import NetworkError, NetworkOptions
+    from importance_lab.scenes.parallel import TaskLostError
     from importance_lab.scenes.sim import SceneError
 
     kind = "spider" if args.spider else "random" if args.random else "grid"
@@ -108,17 +113,20 @@ def run(args: argparse.Namespace) -> int:
             min_hits=args.min_hits,
         )
         t0 = time.perf_counter()
-        records = generate_scenes(
-            args.out,
-            args.seed,
-            args.count,
-            network,
-            demand,
-            lidar,
-            settings,
-            log=lambda line: print(line, flush=True),
-        )
-    except (NetworkError, SceneError, ValueError, FileExistsError) as exc:
+        with ray_executor(args.ray) as executor:
+            records = generate_scenes(
+                args.out,
+                args.seed,
+                args.count,
+                network,
+                demand,
+                lidar,
+                settings,
+                log=lambda line: print(line, flush=True),
+                executor=executor,
+            )
+    except (NetworkError, SceneError, ValueError, FileExistsError, TaskLostError,
+            ConnectionError) as exc:  # fmt: skip
         print(f"importance scenes generate: error: {exc}", file=sys.stderr)
         return 2
     print(f"{len(records)} scene(s) in {time.perf_counter() - t0:.1f} s -> {args.out}")

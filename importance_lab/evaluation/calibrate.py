@@ -20,6 +20,7 @@ from typing import TextIO
 
 import numpy as np
 
+from importance_lab.distributed import Executor
 from importance_lab.evaluation.methods import ObjectRecord, labels_of, ours_live
 from importance_lab.evaluation.metrics import best_f1, compute_scores
 from importance_lab.evaluation.params import NODE_NAME, write_params
@@ -83,6 +84,7 @@ def calibrate(
     stream: TextIO | None = None,
     settings: ReplaySettings | None = None,
     quantiles: tuple[float, ...] = QUANTILES,
+    executor: Executor | None = None,
 ) -> Calibration:
     """A replay for the raw scores, then one per ``removal_max`` candidate (quantiles of
     the removal scores, :func:`fit_constants`); the candidate whose live importance has
@@ -91,7 +93,8 @@ def calibrate(
 
     :raises ValueError: when no scene could be replayed or nothing is labelled important.
     """
-    first = evaluate_offline(paths, base, (FULL,), workers, False, settings, stream)
+    first = evaluate_offline(paths, base, (FULL,), workers, False, settings, stream,
+                             executor=executor)  # fmt: skip
     records = first.records.get(FULL, [])
     if not records:
         raise ValueError("no labelled objects could be replayed; see the failures above")
@@ -101,7 +104,7 @@ def calibrate(
     for q in sorted(set(quantiles), reverse=True):
         values = fit_constants(records, base, q)
         run = evaluate_offline(paths, base.replace_flat(values), (FULL,), workers, False,
-                               settings, stream)  # fmt: skip
+                               settings, stream, executor=executor)  # fmt: skip
         failures += run.failures
         live = run.records.get(FULL, [])
         ap = compute_scores(labels_of(live), ours_live(live)).ap if live else float("nan")

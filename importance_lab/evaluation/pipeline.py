@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from importance_lab.distributed import Executor
 from importance_lab.evaluation.birdseye import SceneFrame, draw_scene
 from importance_lab.evaluation.errors import BagReadError
 from importance_lab.evaluation.labels import SceneLabels
@@ -60,10 +61,12 @@ def evaluate_offline(
     settings: ReplaySettings | None = None,
     stream: TextIO | None = None,
     cache: Path | None = None,
+    executor: Executor | None = None,
 ) -> Evaluation:
     """Replay every bag under ``paths`` once per variant and build the tables.
 
     :param cache: folder of cached per-scene records (see :mod:`.cache`); None = off.
+    :param executor: run the replays as its tasks (e.g. on Ray) instead of ``workers``.
     """
     flat = config.to_flat()
     replay_settings = settings or ReplaySettings.from_node()
@@ -72,7 +75,7 @@ def evaluate_offline(
         for bag in find_bags(paths)
         for v in variants
     ]
-    got: Collected = collect(run_jobs(jobs, workers, stream))
+    got: Collected = collect(run_jobs(jobs, workers, stream, executor=executor))
     return Evaluation(build_tables(got.records), got.records, got.failures, got.scenes, got.frames)
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from importance_lab.distributed import Executor, Outcome, Progress, run_all
 from importance_lab.evaluation import cache
 from importance_lab.evaluation.errors import BagReadError, LabelsMismatchError
 from importance_lab.evaluation.labels import SceneLabels, labels_path_for, read_labels
@@ -102,15 +103,16 @@ def run_job(job: Job) -> JobOutcome:
     )  # fmt: skip
 
 
-def _progress(stream: TextIO, done: int, total: int, outcome: JobOutcome) -> None:
+def _describe(outcome: JobOutcome) -> str:
     state = (
         "FAILED " + (outcome.error or "") if outcome.error else f"{len(outcome.records)} objects"
     )
     took = "cached" if "cached" in outcome.notes else f"{outcome.seconds:.1f} s"
-    stream.write(
-        f"[{done}/{total}] {outcome.bag.name} {outcome.variant}: {state} "
-        f"({outcome.ticks} ticks, {took})\n"
-    )
+    return f"{outcome.bag.name} {outcome.variant}: {state} ({outcome.ticks} ticks, {took})"
+
+
+def _progress(stream: TextIO, done: int, total: int, outcome: JobOutcome) -> None:
+    stream.write(f"[{done}/{total}] {_describe(outcome)}\n")
     stream.flush()
 
 
@@ -126,9 +128,13 @@ def run_jobs(
     workers: int = 1,
     stream: TextIO | None = None,
     func: Callable[[Job], JobOutcome] = run_job,
+    executor: Executor | None = None,
 ) -> list[JobOutcome]:
-    """Run jobs (``workers`` > 1: in worker processes), showing progress, in job order."""
+    """Run jobs (``workers`` > 1: in worker processes; ``executor``: as its tasks, e.g. on
+    Ray), showing progress, in job order."""
     stream = stream or sys.stderr
+    if executor is not None:
+        return _run_on(executor, jobs, stream, func)
     outcomes: dict[int, JobOutcome] = {}
     if workers <= 1 or len(jobs) <= 1:
         for i, job in enumerate(jobs):
@@ -142,6 +148,29 @@ def run_jobs(
                 outcomes[i] = future.result()
                 _progress(stream, len(outcomes), len(jobs), outcomes[i])
     return [outcomes[i] for i in range(len(jobs))]
+
+
+def _run_on(
+    executor: Executor, jobs: list[Job], stream: TextIO, func: Callable[[Job], JobOutcome]
+) -> list[JobOutcome]:
+    """Jobs as executor tasks; a task lost with its worker (retries spent) or raising past
+    :func:`run_job` becomes a failed outcome like any other."""
+    progress, failed, done = Progress(len(jobs), stream, "replays"), 0, 0
+
+    def outcome_of(job: Job, got: Outcome) -> JobOutcome:
+        if got.ok and isinstance(got.value, JobOutcome):
+            return got.value
+        return JobOutcome(job.bag, job.variant, error=f"task {got.name} failed: {got.error}")
+
+    def show(i: int, got: Outcome) -> None:
+        nonlocal failed, done
+        outcome = outcome_of(jobs[i], got)
+        done, failed = done + 1, failed + (outcome.error is not None)
+        progress.show(done, min(executor.slots, len(jobs) - done), failed, _describe(outcome))
+
+    tasks = [(f"{j.bag.name} {j.variant}", func, (j,)) for j in jobs]
+    got = run_all(executor, tasks, show)
+    return [outcome_of(j, g) for j, g in zip(jobs, got, strict=True)]
 
 
 @dataclass
