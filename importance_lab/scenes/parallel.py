@@ -416,10 +416,10 @@ class Generation:
             if not self.in_flight:
                 raise RuntimeError("scene generation stalled (nothing to run)")  # a bug
             if not isinstance(self.ex, LocalExecutor):  # the plain run logs scenes only
-                failed = sum(s not in ("scene", "empty") for s in self._resolved().values())
-                failed += sum(d.problem is not None for d in self.drives.values())
-                self.progress.show(len(self.written), self.ex.running, failed)
+                self._show()
             self._take(self.ex.next_done())
+        if not isinstance(self.ex, LocalExecutor):
+            self._show()
         records = [self.written[n] for n in sorted(self.written)]
         if not records:
             why = f" ({problems[-1]})" if problems else ""
@@ -430,6 +430,12 @@ class Generation:
             self.log(f"only {len(records)} of {self.job.count} scenes found in "
                      f"{self.episodes} episodes")  # fmt: skip
         return records
+
+    def _show(self) -> None:
+        """The progress line; failed = episodes and clips given up (SUMO refused them)."""
+        failed = sum(s not in ("scene", "empty") for s in self._resolved().values())
+        failed += sum(d.problem is not None for d in self.drives.values())
+        self.progress.show(len(self.written), min(self.ex.running, len(self.in_flight)), failed)
 
     def _finish(self) -> None:
         """The run is complete: drop the journal and staging left by killed tasks."""
