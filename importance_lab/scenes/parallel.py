@@ -70,7 +70,9 @@ class GenerationJob:
     def fingerprint(self) -> str:
         """Identifies the settings a journal was written with (count included: the last
         episode's clips depend on it)."""
-        net = hashlib.sha256(self.net_xml).hexdigest()
+        # a given network by its content; a generated one by its options (netgenerate
+        # stamps the date into its file)
+        net = hashlib.sha256(self.net_xml).hexdigest() if self.network.net_file else ""
         text = repr((self.seed, self.count, self.network, self.demand, self.lidar,
                      self.settings, self.annotators, net))  # fmt: skip
         return hashlib.sha256(text.encode()).hexdigest()

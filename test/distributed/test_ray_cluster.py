@@ -109,7 +109,7 @@ def _stop(proc: subprocess.Popen[bytes]) -> None:
     """End a `ray start --block` and everything in its session (never `ray stop`, which
     would stop every Ray instance on the machine)."""
     sid = proc.pid
-    for sig, wait in ((signal.SIGTERM, 10.0), (signal.SIGKILL, 5.0)):
+    for sig, wait in ((signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
         for pid, _ in _session(sid):
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, sig)
@@ -320,6 +320,7 @@ def test_eval_on_the_cluster_and_on_a_local_instance_equal_the_plain_run(
             "eval",
             str(scenes),
             "--no-pictures",
+            "--no-ablations",
             "--out",
             str(report),
             *extra,
@@ -338,3 +339,32 @@ def test_eval_on_the_cluster_and_on_a_local_instance_equal_the_plain_run(
                 plain / name
             ).read_bytes(), (how, name)
     assert "replays done" in runs["cluster"].stderr and "FAILED" in runs["cluster"].stderr
+
+
+def test_a_killed_driver_leaves_whole_scenes_and_a_rerun_resumes(
+    tmp_path: Path, local_scenes: Path
+) -> None:
+    """Plain run killed right after its first scene: what is there is whole, and the same
+    command then finishes the job (without redoing that scene) as if never interrupted."""
+    out = tmp_path / "scenes"
+    cmd = [str(BIN / "importance"), "scenes", "generate", "--out", str(out), *SCENE_ARGS]
+    log = tmp_path / "first.log"
+    with log.open("wb") as sink:
+        proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 180
+    while "scene_5_000:" not in log.read_text() and time.monotonic() < deadline:
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait(timeout=10)
+    assert (out / "scene_5_000" / "metadata.yaml").is_file()
+    assert (out / "scene_5_000.labels.csv").is_file()
+    assert not (out / "scene_5_001").exists() or (out / "scene_5_001.labels.csv").exists()
+    assert (out / ".generate-seed5.json").is_file()  # the journal of the unfinished run
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=240, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "resuming: 1 scene(s) of seed 5 already done" in done.stdout
+    assert "scene_5_000:" not in done.stdout
+    assert _tree(out) == _tree(local_scenes)
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
+    assert again.returncode == 2 and "already holds scenes of seed 5" in again.stderr
