@@ -296,8 +296,10 @@ class Generation:
                 continue
             if key[0] == "write":
                 _, n, e, k, m = key
-                self._submit(key, f"write scene_{self.job.seed}_{n:03d}", write_task, self.job,
-                             self.drives[e], k, m, n, self.clips[(e, k)])  # fmt: skip
+                d = self.drives[e]  # the write needs the ego log only
+                slim = Drive(d.episode, d.ep_seed, None, (), {}, d.log)
+                self._submit(key, f"write scene_{self.job.seed}_{n:03d}", write_task,
+                             self.job_ref, slim, k, m, n, self.clips[(e, k)])  # fmt: skip
             elif key[0] == "clip":
                 _, e, k = key
                 self._submit(key, f"clip {e}:{k}", clip_task, self.job_ref,

@@ -368,3 +368,17 @@ def test_a_killed_driver_leaves_whole_scenes_and_a_rerun_resumes(
     assert _tree(out) == _tree(local_scenes)
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
     assert again.returncode == 2 and "already holds scenes of seed 5" in again.stderr
+
+
+def test_calibrate_on_the_cluster_equals_the_plain_run(cluster: Cluster, local_scenes: Path):
+    calibrations = {}
+    for how, extra in (("plain", ["-j", "1"]), ("cluster", ["--ray", cluster.address])):
+        out = cluster.base / f"calibration-{how}.yaml"
+        done = cluster.run(
+            str(BIN / "importance"), "calibrate", str(local_scenes), "--out", str(out),
+            "--removal-quantiles", "1.0", "0.5", *extra,
+        )  # fmt: skip
+        assert done.returncode == 0, done.stdout + done.stderr[-3000:]
+        calibrations[how] = out.read_bytes()
+    assert calibrations["cluster"] == calibrations["plain"]
+    assert b"calibrated on scenes: scene_5_000 scene_5_001" in calibrations["plain"]
