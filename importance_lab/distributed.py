@@ -141,11 +141,15 @@ class RayExecutor(Executor):
 
         self._ray: Any = ray  # untyped library: one typed boundary here
         self._started_here = address is None
-        if address is None:
-            ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False,
-                     log_to_driver=False, configure_logging=False)  # fmt: skip
-        else:
-            ray.init(address=address, log_to_driver=False, configure_logging=False)
+        try:
+            if address is None:
+                ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False,
+                         log_to_driver=False, configure_logging=False)  # fmt: skip
+            else:
+                ray.init(address=address, log_to_driver=False, configure_logging=False)
+        except Exception as exc:  # Ray raises many types here; the caller reports one
+            where = f"the Ray cluster at {address}" if address else "a local Ray instance"
+            raise ConnectionError(f"cannot start or join {where}: {_error(exc)}") from exc
         self.slots = max(1, int(self._ray.cluster_resources().get("CPU", 1)))
         self._remote = self._ray.remote(num_cpus=1, max_retries=max_retries,
                                   retry_exceptions=False)(_call)  # fmt: skip

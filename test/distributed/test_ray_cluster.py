@@ -30,6 +30,7 @@ pytestmark = pytest.mark.slow
 
 BIN = Path(sys.executable).parent
 PORT = 6380  # inside the private namespace every port is free
+CLIENT_PORT = 10001  # the head's Ray Client server (ray[client]), for ray:// addresses
 # two tiny scenes (32 x 512 LiDAR, 1.5 s clips), as in test/scenes/test_scenes_generate.py
 SCENE_ARGS = [
     "--seed",
@@ -168,6 +169,8 @@ def cluster() -> Iterator[Cluster]:
             "--port",
             str(PORT),
             "--include-dashboard=false",
+            "--ray-client-server-port",
+            str(CLIENT_PORT),
             "--temp-dir",
             str(base / "head"),
             *common,
@@ -309,9 +312,11 @@ def test_eval_on_the_cluster_and_on_a_local_instance_equal_the_plain_run(
     labels = (scenes / "scene_5_000.labels.csv").read_text()
     (scenes / "scene_9_000.labels.csv").write_text(labels.replace("scene_5_000", "scene_9_000"))
     runs = {}
+    client = f"ray://127.0.0.1:{CLIENT_PORT}"
     for how, extra in (
         ("plain", ["-j", "1"]),
         ("cluster", ["--ray", cluster.address]),
+        ("client", ["--ray", client]),
         ("local-ray", ["--ray"]),
     ):
         report = cluster.base / f"report-{how}"
@@ -329,12 +334,12 @@ def test_eval_on_the_cluster_and_on_a_local_instance_equal_the_plain_run(
         assert "scene_9_000 [full] BagReadError" in runs[how].stdout
         assert "scenes evaluated: 2" in runs[how].stdout
     tables = {how: runs[how].stdout.split("report:")[0] for how in runs}
-    assert tables["cluster"] == tables["plain"] == tables["local-ray"]
+    assert tables["cluster"] == tables["plain"] == tables["client"] == tables["local-ray"]
     plain = cluster.base / "report-plain"
     names = sorted(p.name for p in plain.iterdir() if p.suffix in (".md", ".csv", ".json"))
     assert "tables.md" in names and "tables.json" in names
     for name in names:
-        for how in ("cluster", "local-ray"):
+        for how in ("cluster", "client", "local-ray"):
             assert (cluster.base / f"report-{how}" / name).read_bytes() == (
                 plain / name
             ).read_bytes(), (how, name)
