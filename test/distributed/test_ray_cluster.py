@@ -222,9 +222,15 @@ def _tree(folder: Path) -> dict[str, bytes]:
     }
 
 
+def _client_logs(cluster: Cluster) -> str:
+    """The head's Ray Client server logs (why a ray:// connection was refused)."""
+    logs = sorted((cluster.base / "head").glob("session_*/logs/ray_client_server*.err"))
+    return "".join(f"\n--- {p.name}:\n{p.read_text(errors='replace')[-2000:]}" for p in logs)
+
+
 def test_trivial_task_round_trip_on_both_nodes(cluster: Cluster) -> None:
-    """Both nodes are in the cluster, on 127.0.0.1, and a task that raises is reported by
-    name and run once (not retried)."""
+    """Both nodes are in the cluster, on 127.0.0.1, a task that raises is reported by name
+    and run once (not retried), and the cluster is reachable as ray://."""
     code = """
 import pathlib, sys, ray
 from importance_lab.distributed import RayExecutor
@@ -239,13 +245,19 @@ ex.submit("boom task", boom, sys.argv[2])
 out = ex.next_done()
 print("outcome", out.name, "|", out.error)
 ex.close()
+client = RayExecutor(sys.argv[3])  # the same cluster through the Ray Client port
+client.submit("double", int.__mul__, 21, 2)
+print("client", client.describe(), client.next_done().value)
+client.close()
 """
     marker = cluster.base / "boom.marker"
-    done = cluster.run(str(BIN / "python"), "-c", code, cluster.address, str(marker))
-    assert done.returncode == 0, done.stderr[-3000:]
+    client = f"ray://127.0.0.1:{CLIENT_PORT}"
+    done = cluster.run(str(BIN / "python"), "-c", code, cluster.address, str(marker), client)
+    assert done.returncode == 0, done.stderr[-3000:] + _client_logs(cluster)
     assert "nodes ['127.0.0.1', '127.0.0.1'] slots 2" in done.stdout
     assert "outcome boom task | ValueError: bad input of its own" in done.stdout
     assert marker.read_text() == "x"  # ran once: the task's own failure is not retried
+    assert "client on Ray (2 node(s), 2 CPU(s)) 42" in done.stdout
 
 
 def test_generate_on_the_cluster_equals_the_local_run(cluster: Cluster, local_scenes: Path):
@@ -312,11 +324,9 @@ def test_eval_on_the_cluster_and_on_a_local_instance_equal_the_plain_run(
     labels = (scenes / "scene_5_000.labels.csv").read_text()
     (scenes / "scene_9_000.labels.csv").write_text(labels.replace("scene_5_000", "scene_9_000"))
     runs = {}
-    client = f"ray://127.0.0.1:{CLIENT_PORT}"
     for how, extra in (
         ("plain", ["-j", "1"]),
         ("cluster", ["--ray", cluster.address]),
-        ("client", ["--ray", client]),
         ("local-ray", ["--ray"]),
     ):
         report = cluster.base / f"report-{how}"
@@ -330,16 +340,16 @@ def test_eval_on_the_cluster_and_on_a_local_instance_equal_the_plain_run(
             str(report),
             *extra,
         )
-        assert runs[how].returncode == 1, runs[how].stderr[-3000:]  # the broken scene
+        assert runs[how].returncode == 1, runs[how].stderr[-3000:]
         assert "scene_9_000 [full] BagReadError" in runs[how].stdout
         assert "scenes evaluated: 2" in runs[how].stdout
     tables = {how: runs[how].stdout.split("report:")[0] for how in runs}
-    assert tables["cluster"] == tables["plain"] == tables["client"] == tables["local-ray"]
+    assert tables["cluster"] == tables["plain"] == tables["local-ray"]
     plain = cluster.base / "report-plain"
     names = sorted(p.name for p in plain.iterdir() if p.suffix in (".md", ".csv", ".json"))
     assert "tables.md" in names and "tables.json" in names
     for name in names:
-        for how in ("cluster", "client", "local-ray"):
+        for how in ("cluster", "local-ray"):
             assert (cluster.base / f"report-{how}" / name).read_bytes() == (
                 plain / name
             ).read_bytes(), (how, name)
