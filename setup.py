@@ -14,9 +14,14 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
     ],
-    package_data={PACKAGE: ["py.typed"]},
+    # The HUD page ships inside the package (no CDN): installed with it by pip and colcon.
+    package_data={
+        PACKAGE: ["py.typed"],
+        f"{PACKAGE}.consumers": ["hud_static/*"],
+        "importance_lab": ["scenes/ground_truth/*.yaml", "scenes/networks/*"],
+    },
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="importance_node developers",
@@ -27,6 +32,8 @@ setup(
     entry_points={
         "console_scripts": [
             "estimator = importance_node.ros.main:main",
+            "alert = importance_node.ros.alert_node:main",
+            "hud = importance_node.ros.hud_node:main",
             "importance = importance_lab.cli:main",
         ],
     },

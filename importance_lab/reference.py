@@ -2,8 +2,10 @@
 
 :class:`ReferenceEstimator` is :class:`ImportanceEstimator` with stage 4 replaced by
 loops: for every object the grown-box test runs over all points, the planner is re-run
-on the reduced cloud, and every (object variant, ego variant) pair is checked on its
-own. It exists to test the batched code (they agree to 1e-6) and to measure the speed-up.
+on the reduced cloud (its own corridor search; the IDM step itself is the planner's,
+:func:`importance_node.planner.idm.idm_step`), and every (object variant, ego variant)
+pair is checked on its own. It exists to test the batched code (they agree to 1e-6)
+and to measure the speed-up.
 """
 
 from __future__ import annotations
@@ -12,17 +14,18 @@ import math
 
 import numpy as np
 
-from importance_node.core.batch import RawScores, Scene
+from importance_node.core.batch import RawScores, ScoringInput
 from importance_node.core.config import EstimatorConfig, PerturbationConfig, PlannerConfig
 from importance_node.core.geometry import in_box
 from importance_node.core.types import FloatArray
 from importance_node.estimator import ImportanceEstimator
+from importance_node.planner.idm import desired_speed, rollout_floats
 
 VARIANTS = ("forecast", "hard_stop", "speed_up", "left", "right")
 
 
 def _leader(
-    points: FloatArray, scene: Scene, cfg: PlannerConfig, margin: float
+    points: FloatArray, scene: ScoringInput, cfg: PlannerConfig, margin: float
 ) -> tuple[float, float]:
     """Gap [m] to the nearest corridor point (inf if none) and its owner's speed."""
     front, half = 0.5 * cfg.ego_length, 0.5 * cfg.ego_width + cfg.corridor_margin
@@ -60,34 +63,11 @@ def _leader(
     return best_s - front, 0.0
 
 
-def _rollout(gap0: float, v_lead: float, speed: float, cfg: PlannerConfig) -> list[float]:
-    """IDM distances at the waypoint times, one scalar step at a time."""
-    v_des = max(cfg.target_speed, speed) if cfg.keep_current_speed else cfg.target_speed
-    v_des = min(v_des, cfg.max_speed)
-    h = cfg.dt / cfg.substeps
-    v, x, lead, out = speed, 0.0, gap0, []
-    for step in range(cfg.steps * cfg.substeps):
-        gap = max(lead - x, 1e-3)
-        s_star = cfg.min_gap + max(
-            v * cfg.headway
-            + v * (v - v_lead) / (2.0 * math.sqrt(cfg.max_accel * cfg.comfort_decel)),
-            0.0,
-        )
-        acc = cfg.max_accel * (1.0 - (v / v_des) ** cfg.exponent - (s_star / gap) ** 2)
-        acc = min(max(acc, -cfg.max_decel), cfg.max_accel)
-        v_new = max(v + acc * h, 0.0)
-        x += 0.5 * (v + v_new) * h
-        lead += v_lead * h
-        v = v_new
-        if (step + 1) % cfg.substeps == 0:
-            out.append(x)
-    return out
-
-
-def reference_plan(points: FloatArray, scene: Scene, config: EstimatorConfig) -> FloatArray:
+def reference_plan(points: FloatArray, scene: ScoringInput, config: EstimatorConfig) -> FloatArray:
     """(K, 2) plan of one observation (the given points)."""
     gap, v_lead = _leader(points, scene, config.planner, config.removal.margin)
-    dist = _rollout(gap, v_lead, scene.speed, config.planner)
+    cfg = config.planner
+    dist = rollout_floats(gap, v_lead, scene.speed, desired_speed(cfg, scene.speed), cfg)
     cum = np.arange(len(scene.path)) * scene.path_step
     return np.array([[np.interp(d, cum, scene.path[:, 0]), np.interp(d, cum, scene.path[:, 1])]
                      for d in dist])  # fmt: skip
@@ -100,7 +80,7 @@ def _lane_offset(s: float, s0: float, cfg: PerturbationConfig) -> tuple[float, f
 
 
 def object_trajectory(
-    scene: Scene, j: int, variant: str, cfg: PerturbationConfig, times: FloatArray
+    scene: ScoringInput, j: int, variant: str, cfg: PerturbationConfig, times: FloatArray
 ) -> tuple[FloatArray, bool]:
     """One object variant on the plan's time base and whether it counts as static."""
     p, v, h = scene.boxes[j, :2], scene.velocities[j], scene.headings[j]
@@ -160,7 +140,7 @@ def _codes(cfg: PerturbationConfig, perturbed: bool) -> list[int]:
 
 
 def _pair_indices(
-    scene: Scene, j: int, plan: FloatArray, config: EstimatorConfig
+    scene: ScoringInput, j: int, plan: FloatArray, config: EstimatorConfig
 ) -> dict[tuple[int, int], tuple[int, FloatArray, FloatArray]]:
     """(ego code, object code) -> (conflict index or K, object and ego trajectories)."""
     pc, n_k = config.perturbation, len(plan)
@@ -178,7 +158,7 @@ def _pair_indices(
 
 
 def _conflict(
-    scene: Scene, j: int, plan: FloatArray, config: EstimatorConfig
+    scene: ScoringInput, j: int, plan: FloatArray, config: EstimatorConfig
 ) -> tuple[int, int, int, int, int, FloatArray, FloatArray]:
     """Earliest conflict of object j: index (K if none), best pair codes (object, ego),
     the codes of the pair the cause is named after, and the best pair's trajectories."""
@@ -199,7 +179,7 @@ def _conflict(
 class ReferenceEstimator(ImportanceEstimator):
     """The estimator with a per-object, loop-based scoring stage."""
 
-    def score(self, scene: Scene) -> RawScores:
+    def score(self, scene: ScoringInput) -> RawScores:
         cfg = self.config
         plan = reference_plan(scene.points, scene, cfg)
         n_obj, n_k = len(scene.boxes), len(plan)

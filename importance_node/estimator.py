@@ -35,17 +35,20 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from importance_node.core.batch import BoolArray, RawScores, Scene
+from importance_node.core.batch import BoolArray, RawScores, ScoringInput
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.geometry import ego_to_world, heading_path, rotate_to_ego, route_path
 from importance_node.core.history import ObjectHistories
 from importance_node.core.types import (
+    XY,
+    BoxIndex,
     Cause,
     Explanation,
     FloatArray,
     ImportanceResult,
     ObjectClass,
     ObjectScore,
+    PoseIndex,
     TickInput,
 )
 from importance_node.core.validation import CleanTick, clean_tick
@@ -107,18 +110,18 @@ class ImportanceEstimator:
         clean = clean_tick(tick, self.config.input)  # 1. validate
         watch.lap("validate")
         valid = [i for i, r in enumerate(clean.skipped) if r is None]
-        scene = self._scene(tick, clean, valid)  # 2. history, 3. path
+        inputs = self._scoring_input(tick, clean, valid)  # 2. history, 3. path
         watch.lap("history_path")
-        raw = self.score(scene)  # 4. score
+        raw = self.score(inputs)  # 4. score
         watch.lap("score")
         result = self._result(tick, clean, valid, raw)  # 5. combine
         watch.lap("combine")
         return ImportanceResult(**{**result.__dict__, "timings_ms": watch.timings})
 
-    def score(self, scene: Scene) -> RawScores:
+    def score(self, inputs: ScoringInput) -> RawScores:
         """Stage 4, batched; :class:`importance_lab.reference.ReferenceEstimator` loops."""
         with torch.no_grad():
-            return score_batched(scene, self.config, self.planner, self.device)
+            return score_batched(inputs, self.config, self.planner, self.device)
 
     def _velocities(
         self, tick: TickInput, clean: CleanTick, valid: list[int]
@@ -130,13 +133,13 @@ class ImportanceEstimator:
         if last is not None and tick.stamp_ns <= last:
             clean.diagnostics.append("stamp not after the previous tick: histories reset")
             self.histories.reset()
-        self.histories.update(tick.stamp_ns, ids, ego_to_world(clean.boxes[valid, :2], pose))
+        self.histories.update(tick.stamp_ns, ids, ego_to_world(clean.boxes[valid, XY], pose))
         vel = clean.velocities[valid].copy()
         for j, oid in enumerate(ids):
             if np.isnan(vel[j]).any():
                 world = self.histories.velocity(oid)
                 if world is not None:
-                    vel[j] = rotate_to_ego(world[None], float(pose[2]))[0]
+                    vel[j] = rotate_to_ego(world[None], float(pose[PoseIndex.YAW]))[0]
         known: BoolArray = np.asarray(~np.isnan(vel).any(axis=1), dtype=bool)
         if (~known).any():
             clean.diagnostics.append(
@@ -144,12 +147,12 @@ class ImportanceEstimator:
             )
         return np.where(known[:, None], vel, 0.0), known
 
-    def _scene(self, tick: TickInput, clean: CleanTick, valid: list[int]) -> Scene:
+    def _scoring_input(self, tick: TickInput, clean: CleanTick, valid: list[int]) -> ScoringInput:
         cfg = self.config.planner
         vel, known = self._velocities(tick, clean, valid)
         boxes = clean.boxes[valid]
         speed = np.hypot(vel[:, 0], vel[:, 1])
-        yaw = np.stack([np.cos(boxes[:, 6]), np.sin(boxes[:, 6])], axis=1)
+        yaw = np.stack([np.cos(boxes[:, BoxIndex.YAW]), np.sin(boxes[:, BoxIndex.YAW])], axis=1)
         moving = speed > self.config.perturbation.min_heading_speed
         headings = np.where(moving[:, None], vel / np.maximum(speed, 1e-9)[:, None], yaw)
         ego_speed = max(float(tick.ego.speed), 0.0)
@@ -167,14 +170,16 @@ class ImportanceEstimator:
                 clean.diagnostics.append("route too far from the ego: following the heading")
         if path is None:
             path = heading_path(ego_speed, float(tick.ego.yaw_rate), length, cfg.path_step)
-        return Scene(clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings)
+        return ScoringInput(
+            clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings
+        )
 
     def _result(
         self, tick: TickInput, clean: CleanTick, valid: list[int], raw: RawScores
     ) -> ImportanceResult:
         cfg = self.config
         boxes = clean.boxes[valid]
-        distance = np.hypot(boxes[:, 0], boxes[:, 1])
+        distance = np.hypot(boxes[:, BoxIndex.X], boxes[:, BoxIndex.Y])
         ped_classes = {CLASS_BY_NAME[n] for n in cfg.pedestrian.classes}
         is_ped = np.array([clean.classes[i] in ped_classes for i in valid], dtype=bool)
         comb = combine(raw, distance, is_ped, cfg)
@@ -237,7 +242,8 @@ def _explanation(raw: RawScores, j: int) -> Explanation:
 
 def _skipped_score(oid: str, clean: CleanTick, i: int) -> ObjectScore:
     box = clean.boxes[i]
-    dist = float(np.hypot(box[0], box[1])) if np.all(np.isfinite(box[:2])) else float("nan")
+    x, y = box[BoxIndex.X], box[BoxIndex.Y]
+    dist = float(np.hypot(x, y)) if np.isfinite(x) and np.isfinite(y) else float("nan")
     return ObjectScore(
         id=str(oid),
         object_class=clean.classes[i],

@@ -15,9 +15,9 @@ import numpy as np
 from importance_node.core.types import InvalidInputError, Objects, TickInput
 from msg_adapters.detections import get_adapter
 from msg_adapters.frames import FrameGraph, RigidTransform, UnknownFrameError
-from msg_adapters.odometry import ego_state_from_odometry, world_to_ego
+from msg_adapters.odometry import ego_frame_transform, ego_state_from_odometry
 from msg_adapters.path import polyline_from_path
-from msg_adapters.pointcloud import points_from_pointcloud2
+from msg_adapters.pointcloud import read_points
 from msg_adapters.time import header_ns
 
 
@@ -35,7 +35,6 @@ class TickConfig:
     :param ego_frame: name of the ego frame; ``""`` = the odometry's ``child_frame_id``.
     :param ego_frame_aliases: other names accepted for the ego frame.
     :param intensity: pass the LiDAR intensity column on when the cloud has one.
-    :param seed: seed of every tick.
     """
 
     detections_type: str = "derived_object_msgs"
@@ -44,7 +43,6 @@ class TickConfig:
     ego_frame: str = ""
     ego_frame_aliases: tuple[str, ...] = ()
     intensity: bool = True
-    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -54,11 +52,13 @@ class PreparedTick:
     :param tick: the estimator input.
     :param ego_frame: frame id of the ego frame (the frame of every output).
     :param notes: objects or route data left out, with reasons.
+    :param nonfinite_points: LiDAR points dropped because a coordinate was NaN/Inf.
     """
 
     tick: TickInput
     ego_frame: str
     notes: tuple[str, ...] = ()
+    nonfinite_points: int = 0
 
 
 def frame_graph(odom: Any, config: TickConfig) -> FrameGraph:
@@ -71,18 +71,18 @@ def frame_graph(odom: Any, config: TickConfig) -> FrameGraph:
     return FrameGraph(
         ego_frame=ego_frame,
         world_frame=odom.header.frame_id,
-        world_to_ego=world_to_ego(ego_state_from_odometry(odom)),
+        world_to_ego=ego_frame_transform(ego_state_from_odometry(odom)),
         sensors={config.lidar_frame: config.lidar_mount},
         aliases=tuple(a for a in aliases if a),
     )
 
 
-def _points(cloud: Any, graph: FrameGraph, config: TickConfig) -> np.ndarray:
-    points = points_from_pointcloud2(cloud, intensity=config.intensity)
+def _points(cloud: Any, graph: FrameGraph, config: TickConfig) -> tuple[np.ndarray, int]:
+    points, dropped = read_points(cloud, intensity=config.intensity)
     transform = graph.to_ego(cloud.header.frame_id)
     if not transform.is_identity() and len(points):
         points[:, :3] = transform.apply(points[:, :3])
-    return points
+    return points, dropped
 
 
 def _route(route: Any, graph: FrameGraph, notes: list[str]) -> np.ndarray | None:
@@ -115,7 +115,9 @@ def prepare_tick(
     """
     notes: list[str] = []
     graph = frame_graph(odom, config)
-    points = _points(cloud, graph, config)
+    points, dropped = _points(cloud, graph, config)
+    if dropped:
+        notes.append(f"{dropped} LiDAR points with NaN/Inf coordinates dropped")
     objects = Objects.empty()
     if objects_msg is None:
         notes.append("no objects message: tick has no objects")
@@ -129,13 +131,5 @@ def prepare_tick(
         ego=ego_state_from_odometry(odom),
         objects=objects,
         route=None if route is None else _route(route, graph, notes),
-        seed=config.seed,
     )
-    return PreparedTick(tick=tick, ego_frame=graph.ego_frame, notes=tuple(notes))
-
-
-def tick_input_from_messages(
-    cloud: Any, objects_msg: Any | None, odom: Any, route: Any | None, config: TickConfig
-) -> TickInput:
-    """:func:`prepare_tick` without the notes."""
-    return prepare_tick(cloud, objects_msg, odom, route, config).tick
+    return PreparedTick(tick, graph.ego_frame, tuple(notes), dropped)

@@ -1,7 +1,7 @@
 """``importance calibrate PATH... --out FILE``: fit the node's live normalization constants.
 
 Exit status: 0 written, 1 when scenes failed (the file is still written from the others)
-or nothing could be fitted, 2 on bad arguments.
+or nothing could be fitted, 2 on bad arguments or an unreachable Ray cluster.
 """
 
 from __future__ import annotations
@@ -31,7 +31,11 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="labelled bag folders or folders of bags to calibrate on",
     )
     parser.add_argument(
-        "--out", type=Path, required=True, help="parameter YAML to write (load with --params-file)"
+        "--out",
+        type=Path,
+        required=True,
+        help="parameter YAML to write (keyed /**; the node takes it with "
+        "-p calibration_file:=FILE)",
     )
     parser.add_argument(
         "--params-file",
@@ -73,11 +77,14 @@ def run(args: argparse.Namespace) -> int:
         with ray_executor(args.ray) as executor:
             result = calibrate(args.paths, base, max(1, args.jobs), None, settings,
                                tuple(args.removal_quantiles), executor)  # fmt: skip
-    except (ValueError, ConnectionError) as err:
+    except ConnectionError as err:
+        print(f"cannot join the Ray cluster: {err}", file=sys.stderr)
+        return 2
+    except ValueError as err:
         print(f"calibration failed: {err}", file=sys.stderr)
         return 1
     print(describe(result))
     for failure in result.failures:
         print(f"FAILED: {failure}")
-    print(f"wrote {write_calibration(result, args.out, args.node_name)}")
+    print(f"wrote {write_calibration(result, args.out)}")
     return 1 if result.failures else 0

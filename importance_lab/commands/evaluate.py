@@ -13,8 +13,10 @@ from pathlib import Path
 
 from importance_lab.distributed import add_ray_argument, ray_executor
 from importance_lab.evaluation.calibrate import overlap_warning
-from importance_lab.evaluation.params import NODE_NAME, node_values
+from importance_lab.evaluation.labels import MixedLabelVersionsError
+from importance_lab.evaluation.params import NODE_NAME, resolve
 from importance_lab.evaluation.pipeline import (
+    Evaluation,
     evaluate_offline,
     evaluate_published,
     print_evaluation,
@@ -51,7 +53,8 @@ def register(parser: argparse.ArgumentParser) -> None:
         type=Path,
         action="append",
         help="node parameter YAML to evaluate with (repeatable, applied in order, as for "
-        "the node; e.g. config/estimator.yaml then config/calibration.yaml)",
+        "the node); the calibration comes from calibration_file as in the node (default: "
+        "the installed config/calibration.yaml; calibration_file: none for none)",
     )
     parser.add_argument("--node-name", default=NODE_NAME, help="node name in --params-file")
     parser.add_argument(
@@ -84,31 +87,47 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print("--jobs must be >= 1", file=sys.stderr)
         return 2
-    if args.published is not None:
-        evaluation = evaluate_published(args.paths, args.published, args.topic)
-    else:
-        try:
-            values = node_values(args.params_file, args.node_name)
-            config, settings = estimator_config(values), ReplaySettings.from_node(values)
-        except (OSError, ValueError) as err:
-            print(f"cannot use --params-file: {err}", file=sys.stderr)
-            return 2
-        variants = (FULL,) if args.no_ablations else VARIANTS
-        pictures = args.out is not None and not args.no_pictures
-        try:
-            with ray_executor(args.ray) as executor:
-                evaluation = evaluate_offline(
-                    args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache,
-                    executor=executor,
-                )  # fmt: skip
-        except ConnectionError as err:
-            print(f"cannot join the Ray cluster: {err}", file=sys.stderr)
-            return 2
+    try:
+        outcome = _evaluate(args)
+    except MixedLabelVersionsError as err:
+        print(f"importance eval: error: {err}", file=sys.stderr)
+        return 2
+    if outcome is None:
+        return 2
+    evaluation, calibration_file = outcome
     print_evaluation(evaluation)
-    for path in args.params_file or []:
+    files = list(args.params_file or [])
+    if calibration_file is not None and calibration_file not in files:
+        files.append(calibration_file)  # the calibration the node takes by default
+    for path in files:
         warning = overlap_warning(path, evaluation.scenes)
         if warning:
             print(warning)
     if args.out is not None:
         print(f"report: {write_report(evaluation, args.out, args.paths).resolve()}")
     return evaluation.exit_code
+
+
+def _evaluate(args: argparse.Namespace) -> tuple[Evaluation, Path | None] | None:
+    """The evaluation and the calibration file the node would take by default."""
+    if args.published is not None:
+        return evaluate_published(args.paths, args.published, args.topic), None
+    try:
+        values, calibration = resolve(args.params_file, args.node_name)
+        print(calibration.note)
+        config, settings = estimator_config(values), ReplaySettings.from_node(values)
+    except (OSError, ValueError) as err:
+        print(f"cannot use --params-file: {err}", file=sys.stderr)
+        return None
+    variants = (FULL,) if args.no_ablations else VARIANTS
+    pictures = args.out is not None and not args.no_pictures
+    try:
+        with ray_executor(args.ray) as executor:
+            evaluation = evaluate_offline(
+                args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache,
+                executor=executor,
+            )  # fmt: skip
+    except ConnectionError as err:
+        print(f"cannot join the Ray cluster: {err}", file=sys.stderr)
+        return None
+    return evaluation, calibration.path

@@ -16,7 +16,7 @@ from typing import TextIO
 from importance_lab.distributed import Executor
 from importance_lab.evaluation.birdseye import SceneFrame, draw_scene
 from importance_lab.evaluation.errors import BagReadError
-from importance_lab.evaluation.labels import SceneLabels
+from importance_lab.evaluation.labels import SceneLabels, check_label_versions, labels_path_for
 from importance_lab.evaluation.methods import ObjectRecord
 from importance_lab.evaluation.published import read_published
 from importance_lab.evaluation.records import scene_records
@@ -67,7 +67,9 @@ def evaluate_offline(
 
     :param cache: folder of cached per-scene records (see :mod:`.cache`); None = off.
     :param executor: run the replays as its tasks (e.g. on Ray) instead of ``workers``.
+    :raises MixedLabelVersionsError: when the bags' labels have different versions.
     """
+    check_label_versions([labels_path_for(b) for b in find_bags(paths)])
     flat = config.to_flat()
     replay_settings = settings or ReplaySettings.from_node()
     jobs = [
@@ -93,6 +95,7 @@ def evaluate_published(
     """Score what the node published for each labelled bag (its recording)."""
     stream = stream or sys.stderr
     bags = find_bags(paths)
+    check_label_versions([labels_path_for(b) for b in bags])
     records: list[ObjectRecord] = []
     failures: list[str] = []
     scenes: list[str] = []

@@ -4,21 +4,26 @@ For each episode (own demand seed): warm the traffic up, insert the ego on a lon
 route, log its drive (pass 1) and pick annotation frames the HOIST way
 (:mod:`importance_lab.scenes.ego`). Each clip is then re-simulated from a checkpoint of
 pass 1 (:mod:`importance_lab.scenes.episode`) up to its annotation frame while recording
-the sensor window; there the state is saved and labelled (:mod:`labels`,
-:mod:`annotators`), and the bag and labels file are written atomically.
+the sensor window; there the state is saved, the ground-truth features are computed once
+(:mod:`.ground_truth.features`: TraCI reads of the live frame, SUMO rollouts) and the panel
+(:mod:`.ground_truth.panel`) marks the objects; bag, features and labels are written
+atomically.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import tempfile
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from importance_lab.distributed import Executor, LocalExecutor
+from importance_lab.label_rule import label_counts
 from importance_lab.scenes.bag_writer import scan, write_bag
 from importance_lab.scenes.demand import DemandOptions
 from importance_lab.scenes.episode import (
@@ -28,12 +33,13 @@ from importance_lab.scenes.episode import (
     route_near,
     steps,
 )
-from importance_lab.scenes.ground_truth import annotators as ann
-from importance_lab.scenes.ground_truth.annotators import DEFAULT_ANNOTATORS, Annotator
+from importance_lab.scenes.ground_truth import features as gtf
+from importance_lab.scenes.ground_truth.panel import Panel, default_panel
 from importance_lab.scenes.ground_truth.rollouts import Tracked, all_rollouts
 from importance_lab.scenes.index import (
     LabelRow,
     SceneRecord,
+    features_path,
     label_class,
     labels_csv,
     write_text_atomic,
@@ -43,29 +49,34 @@ from importance_lab.scenes.messages import Frame
 from importance_lab.scenes.network import NetworkOptions, prepare_network
 from importance_lab.scenes.sim import ActorState, SceneError
 
-__all__ = ["SceneSettings", "generate_scenes", "label_frame"]
+__all__ = ["SceneSettings", "frame_features", "generate_scenes"]
 
 
-def label_frame(
-    state: Path,
-    ego: ActorState,
-    actors: Sequence[ActorState],
-    settings: SceneSettings,
-    annotators: Sequence[Annotator],
-) -> dict[str, int]:
-    """Mark counts of every object within the label radius of the ego at a saved state."""
+def frame_features(
+    state: Path, ego: ActorState, actors: Sequence[ActorState], settings: SceneSettings
+) -> gtf.SceneFeatures:
+    """Ground-truth features (keyed by SUMO id) of every object within the label radius.
+
+    Call it with the simulation still running at the saved state ``state`` (as
+    :func:`clip_frames` leaves it): the situational reads come from that live run, since a
+    run restored from a state file has no junction approach, lane-change wish or blinker
+    until its first step. Then the rollouts run, once per scene; marks come from a panel.
+    """
     near = sorted(
         (a for a in actors if math.hypot(a.x - ego.x, a.y - ego.y) <= settings.label_radius),
         key=lambda a: (math.hypot(a.x - ego.x, a.y - ego.y), a.sumo_id),
     )
+    situation = gtf.read_situation(ego, near)
+    accel = gtf.ego_acceleration()
     tracked = [Tracked(a) for a in near]
     cf_ids = {a.sumo_id for a in near[: settings.max_cf_objects]}
     factual, cfs, mismatch = all_rollouts(state, tracked, cf_ids, steps(settings.horizon_s))
     if mismatch > 0.0:
         raise SceneError(f"two restorations of {state.name} differ by {mismatch:.3g} m")
-    sizes = {a.sumo_id: (a.length, a.width) for a in near}
-    evidence = ann.gather(factual, cfs, sizes, (ego.length, ego.width))
-    return ann.mark_counts(evidence, annotators)
+    objs = gtf.rollout_features(factual, cfs, near, ego, settings.horizon_s)
+    for sid, f in objs.items():
+        f.situation = situation.get(sid, {})
+    return gtf.SceneFeatures(state.stem, settings.horizon_s, ego.speed, accel, objs)
 
 
 def _write_scene(
@@ -77,9 +88,9 @@ def _write_scene(
     marks: dict[str, int],
     lidar: LidarModel,
     settings: SceneSettings,
-    n_annotators: int,
+    panel: Panel,
     seed: int,
-) -> tuple[list[LabelRow], list[int]]:
+) -> tuple[list[LabelRow], dict[str, int]]:
     sids = sorted({a.sumo_id for f in frames for a in f.actors})
     ids = {sid: i + 1 for i, sid in enumerate(sids)}
     rng = np.random.default_rng(np.random.SeedSequence([seed, ep.index, k]))
@@ -89,10 +100,12 @@ def _write_scene(
     kinds = {a.sumo_id: a.kind for a in frames[-1].actors}
     stamp = frames[-1].stamp_ns
     rows = [
-        LabelRow(name, stamp, str(ids[sid]), label_class(kinds[sid]), m, n_annotators)
+        LabelRow(
+            name, stamp, str(ids[sid]), label_class(kinds[sid]), m, panel.n, panel.label_version
+        )
         for sid, m in sorted(marks.items(), key=lambda kv: ids[kv[0]])
     ]
-    return rows, [ids[s] for s in sids]
+    return rows, ids
 
 
 def generate_scenes(
@@ -103,7 +116,7 @@ def generate_scenes(
     demand: DemandOptions | None = None,
     lidar: LidarConfig | None = None,
     settings: SceneSettings | None = None,
-    annotators: Sequence[Annotator] = DEFAULT_ANNOTATORS,
+    panel: Panel | None = None,
     log: Callable[[str], None] = print,
     executor: Executor | None = None,
 ) -> list[SceneRecord]:
@@ -127,29 +140,34 @@ def generate_scenes(
     settings, lidar = settings or SceneSettings(), lidar or LidarConfig()
     if count < 1:
         raise ValueError("count must be >= 1")
-    if len(annotators) < 5:
-        raise ValueError("at least 5 annotators are needed")
+    panel = panel or default_panel()
     with tempfile.TemporaryDirectory(prefix="scenes-") as tmp:
         net = prepare_network(network, Path(tmp), seed)
         job = GenerationJob(Path(out_dir), seed, count, network, net.name, net.read_bytes(),
-                            demand, lidar, settings, tuple(annotators))  # fmt: skip
+                            demand, lidar, settings, panel)  # fmt: skip
     return run_generation(job, executor or LocalExecutor(), log)
 
 
 def label_clip(
-    ep: Episode,
-    k: int,
-    settings: SceneSettings,
-    annotators: Sequence[Annotator],
-    state: Path,
-) -> tuple[list[Frame], dict[str, int]]:
-    """Record clip ``k`` of the episode and label its annotation frame (saved to ``state``).
+    ep: Episode, k: int, settings: SceneSettings, panel: Panel, state: Path
+) -> tuple[list[Frame], gtf.SceneFeatures, dict[str, int]] | None:
+    """Record clip ``k`` of the episode (its annotation frame saved to ``state``), compute
+    its ground-truth features (keyed by SUMO id) and the panel's marks; None when fewer
+    than ``settings.min_nearby`` road users are near the ego or no object is within the
+    label radius.
 
     :raises SceneError: when the clip cannot be re-simulated or labelled.
     """
     frames = clip_frames(ep, k, settings, state)
     last = frames[-1]
-    return frames, label_frame(state, last.ego, last.actors, settings, annotators)
+    e = last.ego
+    near = sum(math.hypot(a.x - e.x, a.y - e.y) <= settings.nearby_radius for a in last.actors)
+    if near < settings.min_nearby:
+        return None
+    feats = frame_features(state, last.ego, last.actors, settings)
+    if not feats.objects:
+        return None
+    return frames, feats, panel.mark_counts(feats)
 
 
 def finish_scene(
@@ -159,22 +177,37 @@ def finish_scene(
     k: int,
     maneuver: str,
     frames: list[Frame],
+    feats: gtf.SceneFeatures,
     marks: dict[str, int],
     network: NetworkOptions,
     model: LidarModel,
     settings: SceneSettings,
-    annotators: Sequence[Annotator],
+    panel: Panel,
     seed: int,
 ) -> SceneRecord:
-    """Write the bag and labels of a labelled clip (each atomically) and its index row."""
+    """Write the bag, ground-truth features and labels of a labelled clip (each
+    atomically; none is left when one fails) and return its index row."""
     last = frames[-1]
-    rows, _ = _write_scene(name, out, ep, k, frames, marks, model, settings, len(annotators), seed)
+    rows, ids = _write_scene(name, out, ep, k, frames, marks, model, settings, panel, seed)
+    # a copy keyed by bag object id: ``feats`` (keyed by SUMO id) stays the caller's
+    feats = replace(
+        feats,
+        scene=name,
+        objects={
+            str(ids[sid]): f for sid, f in sorted(feats.objects.items(), key=lambda kv: ids[kv[0]])
+        },
+    )
     try:
+        write_text_atomic(
+            features_path(out, name), json.dumps(feats.to_json(), separators=(",", ":"))
+        )
         write_text_atomic(out / f"{name}.labels.csv", labels_csv(rows))
     except BaseException:
         shutil.rmtree(out / name, ignore_errors=True)
+        features_path(out, name).unlink(missing_ok=True)
         raise
-    n_ann = len(annotators)
+    n_ann = panel.n
+    important, unimportant, _ = label_counts((r.marks for r in rows), n_ann)
     classes = [r.object_class for r in rows]
     cfg = model.config
     return SceneRecord(
@@ -190,9 +223,10 @@ def finish_scene(
         pedestrians=classes.count("pedestrian"),
         cyclists=classes.count("cyclist"),
         labelled=len(rows),
-        important=sum(r.marks >= math.floor(0.6 * n_ann) for r in rows),
-        unimportant=sum(r.marks <= math.floor(0.2 * n_ann) for r in rows),
+        important=important,
+        unimportant=unimportant,
         annotators=n_ann,
+        label_version=panel.label_version,
         lidar_channels=cfg.channels,
         lidar_azimuth_steps=cfg.azimuth_steps,
     )

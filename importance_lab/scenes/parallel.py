@@ -7,9 +7,11 @@ alone, and a clip's recording and labels on its episode and annotation frame alo
 three kinds of task run anywhere, in any order:
 
 * ``drive``: pass 1 of episode ``e`` -> its candidate frames, ego log and checkpoints;
-* ``clip``: re-simulate and label clip ``(e, k)`` -> its frames and mark counts;
-* ``write``: scene number ``n`` from a labelled clip -> its bag and labels file, each
-  written atomically into the shared output folder, and its index row.
+* ``clip``: re-simulate and label clip ``(e, k)`` -> its frames, ground-truth features
+  and the panel's mark counts (or nothing: too few road users near the ego, or nobody
+  to label);
+* ``write``: scene number ``n`` from a labelled clip -> its bag, features file and labels
+  file, each written atomically into the shared output folder, and its index row.
 
 The driver replays the loop's bookkeeping (:meth:`Generation.walk`) over the results known
 so far, assuming every clip still being labelled turns out usable (nearly all do), and
@@ -40,8 +42,15 @@ from importance_lab.scenes import sim
 from importance_lab.scenes.demand import DemandOptions
 from importance_lab.scenes.episode import Episode, SceneSettings, log_drive, make_episode, steps
 from importance_lab.scenes.generate import finish_scene, label_clip
-from importance_lab.scenes.ground_truth.annotators import Annotator
-from importance_lab.scenes.index import SceneRecord, index_csv, read_index, write_text_atomic
+from importance_lab.scenes.ground_truth.features import SceneFeatures
+from importance_lab.scenes.ground_truth.panel import Panel
+from importance_lab.scenes.index import (
+    SceneRecord,
+    features_path,
+    index_csv,
+    read_index,
+    write_text_atomic,
+)
 from importance_lab.scenes.lidar import LidarConfig, LidarModel
 from importance_lab.scenes.messages import Frame
 from importance_lab.scenes.network import NetworkOptions
@@ -65,7 +74,7 @@ class GenerationJob:
     demand: DemandOptions
     lidar: LidarConfig
     settings: SceneSettings
-    annotators: tuple[Annotator, ...]
+    panel: Panel
 
     def fingerprint(self) -> str:
         """Identifies the settings a journal was written with (count included: the last
@@ -74,7 +83,7 @@ class GenerationJob:
         # stamps the date into its file)
         net = hashlib.sha256(self.net_xml).hexdigest() if self.network.net_file else ""
         text = repr((self.seed, self.count, self.network, self.demand, self.lidar,
-                     self.settings, self.annotators, net))  # fmt: skip
+                     self.settings, self.panel, net))  # fmt: skip
         return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -101,17 +110,19 @@ class Drive:
 
 @dataclass(frozen=True)
 class Clip:
-    """A recorded and labelled clip (``problem``: why it is unusable; empty marks: nobody
-    near the ego)."""
+    """A recorded and labelled clip (``problem``: why it is unusable; no features: too few
+    road users near the ego, or nobody within the label radius)."""
 
     frames: list[Frame] | None
+    features: SceneFeatures | None  # keyed by SUMO id
     marks: dict[str, int]
     problem: str | None
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
 
     @property
     def usable(self) -> bool:
-        return self.problem is None and bool(self.marks)
+        return self.problem is None and self.features is not None
 
 
 def _episode(job: GenerationJob, drive: Drive, work: Path, checkpoint: int | None) -> Episode:
@@ -158,33 +169,41 @@ def drive_task(job: GenerationJob, e: int) -> Drive:
 
 def clip_task(job: GenerationJob, drive: Drive, k: int) -> Clip:
     """Task: record and label clip ``k`` of ``drive`` (which holds one checkpoint)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with tempfile.TemporaryDirectory(prefix="scenes-") as tmp:
         work = Path(tmp)
         ep = _episode(job, drive, work, next(iter(drive.checkpoints), None))
         state = work / f"episode{drive.episode}_step{k}.state.xml"
+        problem: str | None = None
         try:
-            frames, marks = label_clip(ep, k, job.settings, job.annotators, state)
+            got = label_clip(ep, k, job.settings, job.panel, state)
         except SceneError as exc:  # this clip only
-            return Clip(None, {}, str(exc), time.perf_counter() - t0)
+            got, problem = None, str(exc)
         finally:
             sim.close()
-    return Clip(frames if marks else None, marks, None, time.perf_counter() - t0)
+    took = time.perf_counter() - t0, time.process_time() - c0
+    if got is None:  # unusable, or too few road users / nobody to label near the ego
+        return Clip(None, None, {}, problem, *took)
+    frames, feats, marks = got
+    return Clip(frames, feats, marks, None, *took)
 
 
 def write_task(
     job: GenerationJob, drive: Drive, k: int, maneuver: str, n: int, clip: Clip
 ) -> SceneRecord:
-    """Task: write scene ``n``. A bag or labels file of that name left by a killed earlier
-    attempt (the journal does not list it) is replaced."""
+    """Task: write scene ``n``. A bag, features or labels file of that name left by a
+    killed earlier attempt (the journal does not list it) is replaced."""
     name = f"scene_{job.seed}_{n:03d}"
     shutil.rmtree(job.out / name, ignore_errors=True)
+    features_path(job.out, name).unlink(missing_ok=True)
     (job.out / f"{name}.labels.csv").unlink(missing_ok=True)
     ep = Episode(drive.episode, drive.ep_seed, Path(job.net_name), [], [])
-    assert drive.log is not None and clip.frames is not None  # a usable clip of a full drive
+    # a usable clip of a full drive
+    assert drive.log is not None and clip.frames is not None and clip.features is not None
     ep.log = drive.log
-    return finish_scene(job.out, name, ep, k, maneuver, clip.frames, clip.marks, job.network,
-                        LidarModel(job.lidar), job.settings, job.annotators, job.seed)  # fmt: skip
+    return finish_scene(job.out, name, ep, k, maneuver, clip.frames, clip.features,
+                        clip.marks, job.network, LidarModel(job.lidar), job.settings,
+                        job.panel, job.seed)  # fmt: skip
 
 
 @dataclass
@@ -325,7 +344,8 @@ class Generation:
             clip = self.clips.pop((e, k))
             self._save()
             self.log(f"{outcome.value.scene}: {key[4]}, {outcome.value.labelled} labelled, "
-                     f"{outcome.value.important} important, {clip.seconds:.1f} s")  # fmt: skip
+                     f"{outcome.value.important} important, {clip.seconds:.1f} s "
+                     f"({clip.cpu_seconds:.1f} s CPU in its clip task)")  # fmt: skip
 
     # -- journal and index ----------------------------------------------------------
     def _save(self) -> None:

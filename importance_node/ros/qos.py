@@ -1,4 +1,4 @@
-"""QoS profiles of the node's inputs and outputs (ros_interfaces.md §5.5)."""
+"""QoS profiles of the node's inputs and outputs (docs/interfaces.md, QoS)."""
 
 from __future__ import annotations
 
@@ -36,4 +36,13 @@ OUTPUT = QoSProfile(
     depth=10,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
+)
+
+# The alert: RELIABLE, and the latest one kept for late joiners (a HUD started after the
+# alert node still shows the current alert; VOLATILE subscribers match too).
+ALERT = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

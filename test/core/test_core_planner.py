@@ -8,7 +8,13 @@ from importance_lab.scenarios import Actor, make_tick
 from importance_node.core.config import EstimatorConfig, PlannerConfig
 from importance_node.core.geometry import in_box
 from importance_node.estimator import ImportanceEstimator
-from importance_node.planner.idm import _idm_arrays, _idm_scalar, idm_rollout
+from importance_node.planner import idm
+from importance_node.planner.idm import (
+    idm_rollout,
+    rollout_arrays,
+    rollout_floats,
+    rollout_tensors,
+)
 
 
 def test_plan_stops_behind_a_static_obstacle_and_never_reverses():
@@ -18,16 +24,29 @@ def test_plan_stops_behind_a_static_obstacle_and_never_reverses():
     assert np.all(np.diff(plan[:, 0]) >= -1e-9)
 
 
-def test_scalar_and_array_rollouts_agree():
+def test_float_array_and_tensor_rollouts_agree(monkeypatch):
     cfg = PlannerConfig()
     rng = np.random.default_rng(0)
     gaps, vls = rng.uniform(0.0, 60.0, 12), rng.uniform(0.0, 10.0, 12)
     gaps[0] = np.inf
-    arrays = _idm_arrays(gaps, vls, 7.0, 8.0, cfg)
+    tensors = rollout_tensors(torch.from_numpy(gaps), torch.from_numpy(vls), 7.0, 8.0, cfg)
+    arrays = rollout_arrays(gaps, vls, 7.0, 8.0, cfg)
+    assert tensors.dtype == torch.float64 and tensors.shape == (12, cfg.steps)
+    assert arrays.dtype == np.float64 and arrays.shape == (12, cfg.steps)
+    assert np.allclose(arrays, tensors.numpy(), atol=1e-12)
     for i in range(12):
-        assert np.allclose(_idm_scalar(gaps[i], vls[i], 7.0, 8.0, cfg), arrays[i], atol=1e-12)
-    out = idm_rollout(torch.from_numpy(gaps), torch.from_numpy(vls), 7.0, cfg)
-    assert torch.allclose(out, torch.from_numpy(arrays), atol=1e-12)
+        assert np.allclose(rollout_floats(gaps[i], vls[i], 7.0, 8.0, cfg), arrays[i], atol=1e-12)
+    # Every branch of the rollout (floats for few leaders, arrays for many, tensors off
+    # the host) agrees, and rows that share a leader share its rollout.
+    g, v = torch.from_numpy(np.r_[gaps, gaps[:3]]), torch.from_numpy(np.r_[vls, vls[:3]])
+    branches = [idm_rollout(g, v, 7.0, cfg)]
+    monkeypatch.setattr(idm, "SCALAR_ROWS", 100)
+    branches.append(idm_rollout(g, v, 7.0, cfg))
+    monkeypatch.setattr(idm, "HOST_ROLLOUT_DEVICES", ())
+    branches.append(idm_rollout(g, v, 7.0, cfg))
+    for out in branches:
+        assert torch.allclose(out, branches[0], atol=1e-12)
+        assert torch.equal(out[12:], out[:3])
 
 
 class _ShiftModel(torch.nn.Module):

@@ -1,0 +1,82 @@
+"""Start the consumers (alert, hud) and the estimator as processes, as a user would.
+
+Used by the browser tests, ``importance hud-bench`` and ``make demo``. Each child logs to
+its own file and runs in its own session (see :mod:`importance_lab.evaluation.live`).
+"""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+from importance_lab.dds.session import Session, tool_command
+from importance_lab.evaluation.live import LiveRunError
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = ROOT / "config"
+READY_TIMEOUT_S = 30.0
+
+
+class Stack(Session):
+    """A :class:`~importance_lab.dds.session.Session` of this package's executables."""
+
+    def start_tool(self, name: str, module: str, args: list[str]) -> subprocess.Popen[bytes]:
+        """Run the console script ``name`` of this environment (what ``make env`` installs:
+        ``estimator``, ``alert``, ``hud``), else ``python -m module``."""
+        return self.start(name, [*tool_command(name, module), *args])
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def ros_params(files: list[Path], overrides: dict[str, object]) -> list[str]:
+    args = ["--ros-args"]
+    for f in files:
+        args += ["--params-file", str(f)]
+    for key, value in overrides.items():
+        args += ["-p", f"{key}:={value}"]
+    return args
+
+
+def start_estimator(stack: Stack, params: list[Path] | None = None) -> None:
+    files = params if params is not None else [CONFIG / "estimator.yaml",
+                                               CONFIG / "calibration.yaml"]  # fmt: skip
+    stack.start_tool("estimator", "importance_node.ros.main", ros_params(files, {}))
+
+
+def start_alert(stack: Stack, overrides: dict[str, object] | None = None) -> None:
+    stack.start_tool("alert", "importance_node.ros.alert_node",
+                ros_params([CONFIG / "alert.yaml"], overrides or {}))  # fmt: skip
+
+
+def start_hud(stack: Stack, port: int, overrides: dict[str, object] | None = None) -> str:
+    """Start the HUD node on ``port``; returns its URL once the page is served."""
+    params = ros_params([CONFIG / "hud.yaml"], {"port": port, **(overrides or {})})
+    stack.start_tool("hud", "importance_node.ros.hud_node", params)
+    url = f"http://127.0.0.1:{port}/"
+    wait_for_page(url, stack, "hud")
+    return url
+
+
+def wait_for_page(url: str, stack: Stack, name: str, timeout: float = READY_TIMEOUT_S) -> None:
+    deadline = time.monotonic() + timeout
+    while True:
+        proc = stack.procs[name]
+        if proc.poll() is not None:
+            raise LiveRunError(f"{name} exited with {proc.returncode}:\n{stack.log(name)[-2000:]}")
+        try:
+            with urllib.request.urlopen(url, timeout=1.0) as response:
+                if response.status == 200:
+                    return
+        except (urllib.error.URLError, OSError):
+            pass
+        if time.monotonic() > deadline:
+            raise LiveRunError(f"{name} did not serve {url} within {timeout:.0f} s")
+        time.sleep(0.1)
