@@ -32,9 +32,11 @@ BIN = Path(sys.executable).parent
 PORT = 6380  # inside the private namespace every port is free
 CLIENT_PORT = 10001  # the head's Ray Client server (ray[client]), for ray:// addresses
 # two tiny scenes (32 x 512 LiDAR, 1.5 s clips), as in test/scenes/test_scenes_generate.py
+# seed 6: under label version 2 its scenes hold an important object (seed 5's hold none,
+# and calibration needs one)
 SCENE_ARGS = [
     "--seed",
-    "5",
+    "6",
     "--count",
     "2",
     "--net-size",
@@ -321,8 +323,8 @@ def test_eval_on_the_cluster_and_on_a_local_instance_equal_the_plain_run(
     broken = scenes / "scene_9_000"
     broken.mkdir()
     (broken / "metadata.yaml").write_text("not: a: bag\n")
-    labels = (scenes / "scene_5_000.labels.csv").read_text()
-    (scenes / "scene_9_000.labels.csv").write_text(labels.replace("scene_5_000", "scene_9_000"))
+    labels = (scenes / "scene_6_000.labels.csv").read_text()
+    (scenes / "scene_9_000.labels.csv").write_text(labels.replace("scene_6_000", "scene_9_000"))
     runs = {}
     for how, extra in (
         ("plain", ["-j", "1"]),
@@ -367,22 +369,22 @@ def test_a_killed_driver_leaves_whole_scenes_and_a_rerun_resumes(
     with log.open("wb") as sink:
         proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + 180
-    while "scene_5_000:" not in log.read_text() and time.monotonic() < deadline:
+    while "scene_6_000:" not in log.read_text() and time.monotonic() < deadline:
         assert proc.poll() is None, log.read_text()
         time.sleep(0.05)
     proc.kill()
     proc.wait(timeout=10)
-    assert (out / "scene_5_000" / "metadata.yaml").is_file()
-    assert (out / "scene_5_000.labels.csv").is_file()
-    assert not (out / "scene_5_001").exists() or (out / "scene_5_001.labels.csv").exists()
-    assert (out / ".generate-seed5.json").is_file()  # the journal of the unfinished run
+    assert (out / "scene_6_000" / "metadata.yaml").is_file()
+    assert (out / "scene_6_000.labels.csv").is_file()
+    assert not (out / "scene_6_001").exists() or (out / "scene_6_001.labels.csv").exists()
+    assert (out / ".generate-seed6.json").is_file()  # the journal of the unfinished run
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=240, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "resuming: 1 scene(s) of seed 5 already done" in done.stdout
-    assert "scene_5_000:" not in done.stdout
+    assert "resuming: 1 scene(s) of seed 6 already done" in done.stdout
+    assert "scene_6_000:" not in done.stdout
     assert _tree(out) == _tree(local_scenes)
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
-    assert again.returncode == 2 and "already holds scenes of seed 5" in again.stderr
+    assert again.returncode == 2 and "already holds scenes of seed 6" in again.stderr
 
 
 def test_calibrate_on_the_cluster_equals_the_plain_run(cluster: Cluster, local_scenes: Path):
@@ -396,4 +398,4 @@ def test_calibrate_on_the_cluster_equals_the_plain_run(cluster: Cluster, local_s
         assert done.returncode == 0, done.stdout + done.stderr[-3000:]
         calibrations[how] = out.read_bytes()
     assert calibrations["cluster"] == calibrations["plain"]
-    assert b"calibrated on scenes: scene_5_000 scene_5_001" in calibrations["plain"]
+    assert b"calibrated on scenes: scene_6_000 scene_6_001" in calibrations["plain"]
