@@ -1,7 +1,7 @@
 """``importance calibrate PATH... --out FILE``: fit the node's live normalization constants.
 
 Exit status: 0 written, 1 when scenes failed (the file is still written from the others)
-or nothing could be fitted, 2 on bad arguments.
+or nothing could be fitted, 2 on bad arguments or an unreachable Ray cluster.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+from importance_lab.distributed import add_ray_argument, ray_executor
 from importance_lab.evaluation.calibrate import (
     QUANTILES,
     calibrate,
@@ -65,6 +66,7 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="pick the highest threshold reaching this recall on the calibration set "
         "(default: the F1-maximizing threshold)",
     )
+    add_ray_argument(parser)
     parser.set_defaults(func=run)  # fmt: skip
 
 
@@ -80,10 +82,14 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--removal-quantiles must be in (0, 1]")
         if args.target_recall is not None and not 0.0 < args.target_recall <= 1.0:
             raise ValueError("--target-recall must be in (0, 1]")
-        result = calibrate(
-            args.paths, base, max(1, args.jobs), None, settings,
-            tuple(args.removal_quantiles), args.target_recall,
-        )  # fmt: skip
+        with ray_executor(args.ray) as executor:
+            result = calibrate(
+                args.paths, base, max(1, args.jobs), None, settings,
+                tuple(args.removal_quantiles), args.target_recall, executor,
+            )  # fmt: skip
+    except ConnectionError as err:
+        print(f"cannot join the Ray cluster: {err}", file=sys.stderr)
+        return 2
     except ValueError as err:
         print(f"calibration failed: {err}", file=sys.stderr)
         return 1

@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+from importance_lab.distributed import add_ray_argument, ray_executor
 from importance_lab.evaluation.calibrate import overlap_warning
 from importance_lab.evaluation.labels import MixedLabelVersionsError
 from importance_lab.evaluation.params import NODE_NAME, resolve
@@ -83,6 +84,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", type=Path, help="write the report (tables, curves, pictures) here"
     )
+    add_ray_argument(parser)
     parser.set_defaults(func=run)  # fmt: skip
 
 
@@ -134,7 +136,13 @@ def _evaluate(args: argparse.Namespace) -> tuple[Evaluation, Path | None] | None
             return None
         variants = tuple(dict.fromkeys([FULL, *asked]))
     pictures = args.out is not None and not args.no_pictures
-    evaluation = evaluate_offline(
-        args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache
-    )
+    try:
+        with ray_executor(args.ray) as executor:
+            evaluation = evaluate_offline(
+                args.paths, config, variants, args.jobs, pictures, settings, cache=args.cache,
+                executor=executor,
+            )  # fmt: skip
+    except ConnectionError as err:
+        print(f"cannot join the Ray cluster: {err}", file=sys.stderr)
+        return None
     return evaluation, calibration.path

@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from importance_lab.distributed import add_ray_argument
+
 
 def register(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="scenes_command", metavar="ACTION", required=True)
@@ -59,6 +61,7 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="road users a clip needs within 30 m of the ego at its annotation frame",
     )
     gen.add_argument("--panel", type=Path, help=PANEL_HELP)
+    add_ray_argument(gen)
     gen.set_defaults(func=run)
     stats = sub.add_parser(
         "stats", help="important objects per scene next to HOIST's, and panel agreement"
@@ -152,10 +155,12 @@ def run_fit(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from importance_lab.distributed import ray_executor
     from importance_lab.scenes.demand import DemandOptions
     from importance_lab.scenes.generate import SceneSettings, generate_scenes
     from importance_lab.scenes.lidar import LidarConfig
     from importance_lab.scenes.network import NetworkError, NetworkOptions
+    from importance_lab.scenes.parallel import TaskLostError
     from importance_lab.scenes.sim import SceneError
 
     kind = "spider" if args.spider else "random" if args.random else "grid"
@@ -196,18 +201,21 @@ def run(args: argparse.Namespace) -> int:
             min_nearby=args.min_nearby,
         )
         t0 = time.perf_counter()
-        records = generate_scenes(
-            args.out,
-            args.seed,
-            args.count,
-            network,
-            demand,
-            lidar,
-            settings,
-            _panel(args.panel),
-            log=lambda line: print(line, flush=True),
-        )
-    except (NetworkError, SceneError, ValueError, FileExistsError) as exc:
+        with ray_executor(args.ray) as executor:
+            records = generate_scenes(
+                args.out,
+                args.seed,
+                args.count,
+                network,
+                demand,
+                lidar,
+                settings,
+                _panel(args.panel),
+                log=lambda line: print(line, flush=True),
+                executor=executor,
+            )
+    except (NetworkError, SceneError, ValueError, FileExistsError, TaskLostError,
+            ConnectionError) as exc:  # fmt: skip
         print(f"importance scenes generate: error: {exc}", file=sys.stderr)
         return 2
     print(f"{len(records)} scene(s) in {time.perf_counter() - t0:.1f} s -> {args.out}")
