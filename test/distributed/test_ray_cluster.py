@@ -247,10 +247,21 @@ ex.submit("boom task", boom, sys.argv[2])
 out = ex.next_done()
 print("outcome", out.name, "|", out.error)
 ex.close()
-client = RayExecutor(sys.argv[3])  # the same cluster through the Ray Client port
-client.submit("double", int.__mul__, 21, 2)
-print("client", client.describe(), client.next_done().value)
-client.close()
+# The same cluster through the Ray Client port. Ray's client server on the head sometimes
+# fails its first connection on a busy machine (a 30 s channel timeout, a grpc epoll
+# error); a user retries, so does this check, at most three times, and says so.
+for attempt in range(3):
+    try:
+        client = RayExecutor(sys.argv[3])
+        client.submit("double", int.__mul__, 21, 2)
+        print("client", client.describe(), client.next_done().value)
+        client.close()
+        break
+    except Exception as exc:
+        print(f"ray client attempt {attempt + 1} failed: {exc!r}", file=sys.stderr)
+        ray.shutdown()
+else:
+    sys.exit("the Ray Client port never answered")
 """
     marker = cluster.base / "boom.marker"
     client = f"ray://127.0.0.1:{CLIENT_PORT}"
