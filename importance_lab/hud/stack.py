@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import socket
 import subprocess
-import time
 import urllib.error
 import urllib.request
 from pathlib import Path
@@ -65,18 +64,18 @@ def start_hud(stack: Stack, port: int, overrides: dict[str, object] | None = Non
     return url
 
 
+def _serves(url: str) -> bool:
+    try:
+        with urllib.request.urlopen(url, timeout=1.0) as response:
+            return bool(response.status == 200)
+    except (urllib.error.URLError, OSError):
+        return False
+
+
 def wait_for_page(url: str, stack: Stack, name: str, timeout: float = READY_TIMEOUT_S) -> None:
-    deadline = time.monotonic() + timeout
-    while True:
-        proc = stack.procs[name]
-        if proc.poll() is not None:
-            raise LiveRunError(f"{name} exited with {proc.returncode}:\n{stack.log(name)[-2000:]}")
-        try:
-            with urllib.request.urlopen(url, timeout=1.0) as response:
-                if response.status == 200:
-                    return
-        except (urllib.error.URLError, OSError):
-            pass
-        if time.monotonic() > deadline:
-            raise LiveRunError(f"{name} did not serve {url} within {timeout:.0f} s")
-        time.sleep(0.1)
+    """Until ``url`` answers 200; ``name`` exiting or the timeout raises, with its log."""
+    others = [n for n in stack.procs if n != name]  # e.g. an estimator stopped on purpose
+    try:
+        stack.wait(lambda: _serves(url), timeout, f"waiting for {name} to serve {url}", others)
+    except LiveRunError as err:
+        raise LiveRunError(f"{err}:\n{stack.log(name)[-2000:]}") from err
