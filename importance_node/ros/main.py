@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -77,16 +78,34 @@ def run_node(
     except OSError as err:  # e.g. the HUD's port is taken
         print(f"{prog}: {err}", file=sys.stderr)
         return 1
-    except Exception:
-        if ok():
+    except Exception as err:
+        if not _stopped_by_signal(err):
             raise
-        # SIGINT/SIGTERM arrived while the node was starting: rclpy shut the context down
-        # under its constructor (an RCLError from creating the next entity): a clean stop.
+        # SIGINT/SIGTERM arrived while the node was starting or taking a message: rclpy
+        # shut the context down under it (an RCLError from creating the next entity), or
+        # the KeyboardInterrupt surfaced inside rclpy's C++ take as a RuntimeError: a clean
+        # stop.
     finally:
         if node is not None:
             node.destroy_node()
         try_shutdown()
     return 0
+
+
+def _stopped_by_signal(err: BaseException, grace_s: float = 0.5) -> bool:
+    """Whether ``err`` came from a stop signal: a KeyboardInterrupt in its chain, or the
+    context shut down (by rclpy's signal handler) within ``grace_s``."""
+    cause: BaseException | None = err
+    while cause is not None:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        cause = cause.__cause__ or cause.__context__
+    deadline = time.monotonic() + grace_s
+    while ok():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
 
 
 def _estimator() -> Node:
