@@ -22,11 +22,20 @@ Features per object:
 * ``ttc``: per footprint buffer [m] (each box grown by it on every side), running minima
   over the factual rollout of the time to collision [s] when both boxes are extrapolated
   at constant velocity and heading (sampled every 0.25 s, up to :data:`TTC_MAX_S`);
+* ``path_gap`` / ``path_s``: running minima of the distance [m] between the object's
+  centre in the factual rollout and the ego's whole factual path (its centre line over
+  the horizon, ignoring when the ego gets there: a road user that crosses or enters the
+  ego's path, or stands on it), and the ego's arc length [m] along its path to that
+  closest point (the value at the running minimum);
+* ``geometry``: the object at the annotation frame in the ego's frame: ``lon`` [m] ahead,
+  ``lat`` [m] to the left (box centres), ``rel_yaw`` [rad] its heading relative to the
+  ego's, ``speed`` [m/s];
 * ``situation``: what SUMO's driver model of the ego attends to at the annotation frame
   (:func:`read_situation`): ``leader_gap``, ``follower_gap``, ``merging_dist``,
   ``junction_ego_dist`` / ``junction_foe_dist`` / ``junction_foe_speed`` /
   ``junction_ego_yields``, ``crossing_ego_dist`` (a pedestrian on, or about to enter, a
-  crossing the ego's route crosses).
+  crossing the ego's route crosses), ``route_ahead_dist`` (a vehicle on the ego's
+  remaining route, in any lane: the ego's driving distance to it).
 
 This module must not import the estimator, planner or scoring packages.
 """
@@ -50,7 +59,7 @@ from importance_lab.scenes.sim import EGO_ID, STEP_S, ActorState
 
 FloatArray = npt.NDArray[np.float64]
 FORMAT = "importance-gt-features"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: path_gap, path_s, geometry, route_ahead_dist
 BIN_S = 0.5
 FAR = 999.0
 TTC_BUFFERS = (0.0, 0.5, 1.0)
@@ -70,6 +79,9 @@ class ObjectFeatures:
     gap_cf: list[float] = field(default_factory=list)
     ttc: dict[str, list[float]] = field(default_factory=dict)
     situation: dict[str, float] = field(default_factory=dict)
+    path_gap: list[float] = field(default_factory=list)
+    path_s: list[float] = field(default_factory=list)
+    geometry: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -92,7 +104,9 @@ class SceneFeatures:
     def from_json(data: dict[str, Any]) -> SceneFeatures:
         if data.get("format") != FORMAT or data.get("format_version") != FORMAT_VERSION:
             raise ValueError(
-                f"not a ground-truth features file of format {FORMAT} v{FORMAT_VERSION}"
+                f"not a ground-truth features file of format {FORMAT} v{FORMAT_VERSION} "
+                f"(got {data.get('format')!r} v{data.get('format_version')!r}; files of v1 "
+                "lack the path and geometry features: regenerate the scenes)"
             )
         objects = {}
         for oid, o in data["objects"].items():
@@ -106,6 +120,9 @@ class SceneFeatures:
                 list(o["gap_cf"]),
                 {k: list(v) for k, v in o["ttc"].items()},
                 {k: float(v) for k, v in o["situation"].items()},
+                list(o["path_gap"]),
+                list(o["path_s"]),
+                {k: float(v) for k, v in o["geometry"].items()},
             )
         return SceneFeatures(
             data["scene"],
@@ -150,6 +167,56 @@ def _deviation(factual: Rollout, other: Rollout) -> tuple[FloatArray, FloatArray
     return np.nan_to_num(pos, nan=0.0), np.nan_to_num(speed, nan=0.0)
 
 
+def _path_closest(path: FloatArray, pts: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per point (NaN rows: absent), the distance to polyline ``path`` and the arc length
+    along it of the closest point (distance NaN for absent points)."""
+    out_d = np.full(pts.shape[0], np.nan)
+    out_s = np.full(pts.shape[0], np.nan)
+    if path.shape[0] == 0:
+        return out_d, out_s
+    if path.shape[0] == 1:
+        path = np.vstack([path, path])
+    a, ab = path[:-1], np.diff(path, axis=0)
+    seg_len = np.linalg.norm(ab, axis=1)
+    s0 = np.concatenate([[0.0], np.cumsum(seg_len)])[:-1]
+    ok = np.all(np.isfinite(pts), axis=1)
+    p = pts[ok][:, None, :]  # (P, 1, 2) against (S, 2) segments
+    t = np.clip(np.sum((p - a) * ab, axis=2) / np.maximum(seg_len**2, 1e-12), 0.0, 1.0)
+    d = np.linalg.norm(a + t[..., None] * ab - p, axis=2)
+    j = np.argmin(d, axis=1)
+    rows = np.arange(j.size)
+    out_d[ok] = d[rows, j]
+    out_s[ok] = s0[j] + t[rows, j] * seg_len[j]
+    return out_d, out_s
+
+
+def path_features(
+    factual: Rollout, ego: ActorState, obj: FloatArray, n_bins: int
+) -> tuple[list[float], list[float]]:
+    """``path_gap`` and ``path_s`` of one object (see the module docstring)."""
+    ego_path = np.vstack([[ego.x, ego.y], factual.ego[:, :2]])
+    ego_path = ego_path[np.all(np.isfinite(ego_path), axis=1)]
+    d, s = _path_closest(ego_path, obj[:, :2])
+    gaps = _binned(d, n_bins, "min")
+    per = round(BIN_S / STEP_S)
+    d = np.where(np.isnan(d), np.inf, d)
+    out_s = []
+    for b in range(n_bins):  # arc length at the closest approach so far
+        head = d[: (b + 1) * per]
+        j = int(np.argmin(head)) if head.size else 0
+        out_s.append(round(float(s[j]), 3) if head.size and np.isfinite(head[j]) else FAR)
+    return gaps, out_s
+
+
+def ego_frame(ego: ActorState, a: ActorState) -> dict[str, float]:
+    """``lon``, ``lat``, ``rel_yaw`` and ``speed`` of ``a`` in the ego's frame."""
+    dx, dy = a.x - ego.x, a.y - ego.y
+    c, s = math.cos(ego.yaw), math.sin(ego.yaw)
+    rel = math.atan2(math.sin(a.yaw - ego.yaw), math.cos(a.yaw - ego.yaw))
+    return {"lon": round(c * dx + s * dy, 3), "lat": round(-s * dx + c * dy, 3),
+            "rel_yaw": round(rel, 4), "speed": round(a.speed, 3)}  # fmt: skip
+
+
 def rollout_features(
     factual: Rollout,
     counterfactuals: Sequence[Rollout],
@@ -166,6 +233,8 @@ def rollout_features(
         size = (a.length, a.width)
         f = ObjectFeatures(a.sumo_id, a.kind, round(math.hypot(a.x - ego.x, a.y - ego.y), 3))
         f.gap_factual = _binned(_gap(factual, a.sumo_id, ego_size, size), n, "min")
+        f.path_gap, f.path_s = path_features(factual, ego, factual.objects[a.sumo_id], n)
+        f.geometry = ego_frame(ego, a)
         own = [r for r in counterfactuals if r.variant.target == a.sumo_id]
         others = ego_cfs + [r for r in own if r.variant.name != "remove"]
         gaps = [_gap(r, a.sumo_id, ego_size, size) for r in others if a.sumo_id in r.objects]
@@ -228,6 +297,27 @@ def _wants_toward(vid: str, direction: int) -> bool:
     return wants or blinker
 
 
+def _route_ahead(vid: str) -> float | None:
+    """The ego's driving distance [m] to vehicle ``vid`` when it is on the ego's remaining
+    route (any lane, junction lanes included) within :data:`SITUATION_RANGE_M`."""
+    with contextlib.suppress(ts.TraCIException):
+        edge = ts.vehicle.getRoadID(vid)
+        pos = ts.vehicle.getLanePosition(vid)
+        if edge.startswith(":"):  # inside a junction: measure to the junction lane's end
+            lane = ts.vehicle.getLaneID(vid)
+            links = ts.lane.getLinks(lane)
+            if not links:
+                return None
+            nxt = links[0][0].rsplit("_", 1)[0]
+            left = ts.lane.getLength(lane) - pos
+            d = ts.vehicle.getDrivingDistance(EGO_ID, nxt, 0.0) - left
+        else:
+            d = ts.vehicle.getDrivingDistance(EGO_ID, edge, pos)
+        if 0.0 <= d <= SITUATION_RANGE_M:
+            return round(float(d), 3)
+    return None
+
+
 def ego_acceleration() -> float:
     """The ego's current acceleration [m/s^2] (negative when braking)."""
     return round(float(ts.vehicle.getAcceleration(EGO_ID)), 3)
@@ -262,6 +352,11 @@ def read_situation(ego: ActorState, near: Sequence[ActorState]) -> dict[str, dic
             s["junction_foe_dist"] = round(max(foe_dist, 0.0), 3)
             s["junction_foe_speed"] = round(ts.vehicle.getSpeed(fid), 3)
             s["junction_ego_yields"] = float(bool(foe[7]))
+    for a in near:
+        if not a.is_person:
+            d = _route_ahead(a.sumo_id)
+            if d is not None:
+                out[a.sumo_id]["route_ahead_dist"] = d
     crossings = {k: v for k, v in _route_foe_lanes(ego).items() if "_c" in k}
     for a in near:
         if not a.is_person:

@@ -40,6 +40,11 @@ STEP_OUT_SPEED = 1.4  # [m/s]
 VEHICLE_VARIANTS = ("remove", "brake", "speed_up", "lane_left", "lane_right")
 PERSON_VARIANTS = ("remove", "step_out")
 EGO_VARIANTS = ("ego_brake", "ego_speed_up", "ego_lane_left", "ego_lane_right")
+# Road users farther than this from the ego are left out of every rollout: within a 6 s
+# horizon they cannot reach the labelled objects (50 m) or the ego, and the cost of a
+# simulation step grows with the road users on the whole network (a large city network
+# otherwise costs several times a small grid per scene).
+ROLLOUT_RADIUS_M = 200.0
 
 
 @dataclass(frozen=True)
@@ -223,6 +228,7 @@ def all_rollouts(
     for t in tracked:
         if t.sumo_id in cf_ids:
             plans += [v for v in variants_for(t.state) if v.name != "step_out"]
+    state_file = prune_state(state_file, {t.sumo_id for t in tracked})
     factual = roll(state_file, Variant("factual"), tracked, steps)
     out = []
     for v in plans:
@@ -240,6 +246,25 @@ def all_rollouts(
                 out.append(step)
     check = roll(state_file, Variant("factual"), tracked, steps)
     return factual, out, rollout_difference(factual, check)
+
+
+def prune_state(state_file: Path, keep: set[str], radius: float = ROLLOUT_RADIUS_M) -> Path:
+    """The restored simulation with every road user (except the ego and ``keep``) farther
+    than ``radius`` from the ego removed, saved beside ``state_file``; every rollout starts
+    from it (all the same, so counterfactuals still compare like with like)."""
+    if EGO_ID not in ts.vehicle.getIDList():
+        return state_file
+    ex, ey = ts.vehicle.getPosition(EGO_ID)
+    for domain in (ts.vehicle, ts.person):
+        for sid in domain.getIDList():
+            if sid == EGO_ID or sid in keep:
+                continue
+            x, y = domain.getPosition(sid)
+            if math.hypot(x - ex, y - ey) > radius:
+                domain.remove(sid)
+    out = state_file.with_name(state_file.stem + ".near.xml")
+    sim.save_state(out)
+    return out
 
 
 def rollout_difference(a: Rollout, b: Rollout) -> float:
