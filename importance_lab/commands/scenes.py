@@ -82,6 +82,13 @@ def register(parser: argparse.ArgumentParser) -> None:
     fit.add_argument("--refine", type=int, default=1500)
     fit.add_argument("--seed", type=int, default=0)
     fit.add_argument(
+        "--label-version",
+        type=int,
+        default=None,
+        help="label version written into the panel (default: one above the newest fitted "
+        "version; a version names one fitted panel)",
+    )
+    fit.add_argument(
         "--pooled",
         action="store_true",
         help="score all folders as one set (for small folders) instead of each on its own",
@@ -89,7 +96,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     fit.set_defaults(func=run_fit)
 
 
-PANEL_HELP = "panel YAML (default: the fitted label-version-2 panel shipped with the package)"
+PANEL_HELP = "panel YAML (default: the fitted label-version-3 panel shipped with the package)"
 
 
 def _panel(path: Path | None):  # type: ignore[no-untyped-def]
@@ -124,7 +131,7 @@ def run_relabel(args: argparse.Namespace) -> int:
 
 def run_fit(args: argparse.Namespace) -> int:
     from importance_lab.scenes.ground_truth.fit import fit_panel
-    from importance_lab.scenes.ground_truth.panel import FeatureTable
+    from importance_lab.scenes.ground_truth.panel import FITTED_PANELS, FeatureTable
     from importance_lab.scenes.index import write_text_atomic
     from importance_lab.scenes.stats import load_features
 
@@ -135,22 +142,26 @@ def run_fit(args: argparse.Namespace) -> int:
             groups = {str(f): FeatureTable(load_features([f])) for f in args.folders}
         groups = {k: v for k, v in groups.items() if len(v)}
         panel, scores = fit_panel(groups, args.trials, args.refine, args.seed)
+        version = args.label_version or max(FITTED_PANELS) + 1
     except (OSError, ValueError, KeyError) as exc:
         print(f"importance scenes fit-panel: error: {exc}", file=sys.stderr)
         return 2
     for s in scores:
         bins = " / ".join(f"{b:.1f}" for b in s.bins)
-        print(f"{s.name}: {bins} %, mean {s.mean:.2f}, pedestrians {s.pedestrian_share:.1f} %")
+        print(f"{s.name}: {bins} %, mean {s.mean:.2f}, worst bin {s.worst_bin:.1f} points, "
+              f"pedestrians {s.pedestrians}/{s.important}")  # fmt: skip
     sets = " ".join(str(f) for f in args.folders)
     cmd = f"importance scenes fit-panel {sets} --seed {args.seed} --trials {args.trials}"
     cmd += f" --refine {args.refine}" + (" --pooled" if args.pooled else "")
+    cmd += f" --label-version {version}"
     provenance = (
         f"fitted to HOIST's per-clip statistics only (never to an estimator score) by: {cmd}"
     )
     from dataclasses import replace
 
-    write_text_atomic(args.out, replace(panel, provenance=provenance).to_yaml())
-    print(f"wrote {args.out}")
+    panel = replace(panel, provenance=provenance, label_version=version)
+    write_text_atomic(args.out, panel.to_yaml())
+    print(f"wrote {args.out} (label version {version}, panel digest {panel.digest()})")
     return 0
 
 

@@ -52,6 +52,19 @@ def within_hoist(bins: Sequence[float], mean: float) -> bool:
     return ok and MEAN_BOUNDS[0] <= mean <= MEAN_BOUNDS[1]
 
 
+def bin_standard_errors(scenes: int) -> tuple[float, ...]:
+    """Binomial standard error [points] of each bin's share in a set of ``scenes`` scenes
+    drawn from HOIST's distribution: sqrt(p (1 - p) / n). A set's bin that is off HOIST's
+    by about two of these is within what sampling alone gives."""
+    if scenes < 1:
+        return (math.nan,) * len(HOIST_BINS)
+    return tuple(100.0 * math.sqrt(p / 100 * (1 - p / 100) / scenes) for p in HOIST_BINS)
+
+
+def _se_text(scenes: int) -> str:
+    return "/".join(f"{e:.1f}" for e in bin_standard_errors(scenes))
+
+
 def fleiss_kappa(marks: npt.ArrayLike, n: int) -> float:
     """Fleiss' kappa of N = ``n`` raters with two categories (marked / not) per object."""
     m = np.asarray(marks, dtype=np.float64)
@@ -154,7 +167,8 @@ def report(folders: Sequence[Path], panel: Panel | None = None) -> str:
     hoist_split = f"{HOIST_CLASSES['vehicle']} / {HOIST_CLASSES['pedestrian']}"
     lines = [
         "| set | 0 | 1 | 2 | >2 | mean | important vehicles / pedestrians | scenes, objects, "
-        "Fleiss kappa, within HOIST +-5 points and mean in [1.4, 1.8] |",
+        "Fleiss kappa, binomial SE of the bins at this size [points], within HOIST +-5 "
+        "points and mean in [1.4, 1.8] |",
         "|---|---|---|---|---|---|---|---|",
         f"| HOIST, human annotators (paper) | {' | '.join(f'{b} %' for b in HOIST_BINS)} | "
         f"{HOIST_MEAN} | {hoist_split} (7.0 % pedestrians) | 409 clips |",
@@ -169,14 +183,17 @@ def report(folders: Sequence[Path], panel: Panel | None = None) -> str:
         pooled_cls["pedestrian"] += ped
         versions = ",".join(str(v) for v in sorted(s.label_versions))
         verdict = "yes" if within_hoist(s.bins, s.mean) else "no"
-        extra = f"{s.scenes}, {s.objects}, {s.kappa:.3f}, {verdict} (label v{versions})"
+        extra = (
+            f"{s.scenes}, {s.objects}, {s.kappa:.3f}, SE {_se_text(s.scenes)}, {verdict} "
+            f"(label v{versions})"
+        )
         lines.append(_row(s.name, s.bins, s.mean, veh, ped, extra))
     if len(stats) > 1:
         mean = float(np.mean(pooled)) if pooled else float("nan")
         verdict = "yes" if within_hoist(histogram(pooled), mean) else "no"
         lines.append(
             _row("all", histogram(pooled), mean, pooled_cls["vehicle"], pooled_cls["pedestrian"],
-                 f"{len(pooled)} scenes, {verdict}")
+                 f"{len(pooled)} scenes, SE {_se_text(len(pooled))}, {verdict}")
         )  # fmt: skip
     total = pooled_cls["vehicle"] + pooled_cls["pedestrian"]
     if total:

@@ -177,9 +177,9 @@ def test_labels_and_index(scenes):
     assert rows and len(rows) == rec.labelled
     assert all(r.annotation_stamp_ns == rec.annotation_stamp_ns for r in rows)
     n = default_panel().n
-    assert all(r.annotators == n and 0 <= r.marks <= n and r.label_version == 2 for r in rows)
+    assert all(r.annotators == n and 0 <= r.marks <= n and r.label_version == 3 for r in rows)
     assert {r.object_class for r in rows} <= {"vehicle", "pedestrian", "cyclist", "unknown"}
-    assert read_index(out / "index.csv") == records and records[0].label_version == 2
+    assert read_index(out / "index.csv") == records and records[0].label_version == 3
 
 
 def test_features_are_saved_and_relabelling_reproduces_the_labels(scenes, tmp_path):

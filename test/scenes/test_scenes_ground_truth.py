@@ -64,9 +64,32 @@ def test_blocking_lead_features_and_marks_far_parked_car_none(scripted):
     assert 15.0 < lead.situation["leader_gap"] < 40.0 and parked.situation == {}
     assert max(lead.cf["remove"][1]) > 3.0 and max(parked.cf["remove"][1]) == 0.0
     assert min(lead.ttc["0.5"]) < 3.0 and min(parked.ttc["0"]) == FAR
+    # v2 features: the lead is on the ego's route ahead, in front of it, and the ego's
+    # path (box centres) ends where it stops behind the lead: the lead's centre is half
+    # its length plus SUMO's 2 m minimum gap plus half the ego's beyond the path's end;
+    # the parked car is on neither (a parallel street)
+    assert 15.0 < lead.situation["route_ahead_dist"] < 45.0
+    assert 4.0 < lead.path_gap[-1] < 8.0 and 10.0 < lead.path_s[-1] < 45.0
+    assert parked.path_gap[-1] > 50.0 and "route_ahead_dist" not in parked.situation
+    assert lead.geometry["lon"] > 15.0 and abs(lead.geometry["lat"]) < 1.0
+    assert abs(lead.geometry["rel_yaw"]) < 0.1 and lead.geometry["speed"] < 2.0  # stopping
     marks = default_panel().mark_counts(feats)
     assert marks["parked"] == 0
     assert marks["lead"] >= default_panel().important_threshold()
+
+
+def test_rollouts_leave_out_road_users_far_from_the_ego(scripted, tmp_path):
+    state, _, actors = scripted
+    sim.restore(state)
+    pruned = rollouts.prune_state(state, set(), radius=60.0)
+    assert pruned != state and pruned.is_file()
+    sim.restore(pruned)
+    assert {"lead", sim.EGO_ID} <= set(ts.vehicle.getIDList())
+    assert "parked" not in ts.vehicle.getIDList()  # 100 m away
+    sim.restore(state)
+    kept = rollouts.prune_state(state, {"parked"}, radius=60.0)  # tracked: kept
+    sim.restore(kept)
+    assert "parked" in ts.vehicle.getIDList()
 
 
 def test_two_restorations_give_identical_futures(scripted):

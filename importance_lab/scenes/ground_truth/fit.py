@@ -40,6 +40,7 @@ BOUNDS: dict[str, dict[str, tuple[float, float, bool]]] = {
         "speed_tol_mps": (0.5, 3.0, False),
         "top_k": (1, 4, True),
         "radius_m": (15.0, 50.0, False),
+        "watch_one_m": (0.0, 40.0, False),
     },
     "situational": {
         "leader_headway_s": (0.8, 4.0, False),
@@ -52,7 +53,12 @@ BOUNDS: dict[str, dict[str, tuple[float, float, bool]]] = {
         "follower_gap_m": (2.0, 15.0, False),
         "follower_close_m": (0.0, 8.0, False),
         "close_m": (0.0, 6.0, False),
+        "ahead_headway_s": (0.5, 4.0, False),
+        "ahead_min_gap_m": (3.0, 25.0, False),
+        "path_look_s": (1.0, 4.0, False),
+        "path_m": (0.3, 4.0, False),
         "top_k": (1, 4, True),
+        "watch_one_m": (0.0, 40.0, False),
     },
     "risk": {
         "look_s": (1.0, 4.0, False),
@@ -61,6 +67,7 @@ BOUNDS: dict[str, dict[str, tuple[float, float, bool]]] = {
         "gap_m": (0.2, 4.0, False),
         "what_if_gap_m": (0.0, 1.5, False),
         "top_k": (1, 4, True),
+        "watch_one_m": (0.0, 40.0, False),
     },
 }
 # How the cautious / relaxed members differ from the typical one: horizons, distances
@@ -68,7 +75,8 @@ BOUNDS: dict[str, dict[str, tuple[float, float, bool]]] = {
 SPREAD = 1.25
 WIDER = {"horizon_s", "radius_m", "leader_headway_s", "leader_min_gap_m", "merging_m",
          "junction_s", "junction_window_s", "crossing_m", "follower_gap_m",
-         "follower_close_m", "close_m", "look_s", "ttc_s", "gap_m", "what_if_gap_m"}  # fmt: skip
+         "follower_close_m", "close_m", "look_s", "ttc_s", "gap_m", "what_if_gap_m",
+         "ahead_headway_s", "ahead_min_gap_m", "path_look_s", "path_m", "watch_one_m"}  # fmt: skip
 TIGHTER = {"path_tol_m", "speed_tol_mps", "follower_brake_mps2"}
 CLASSES = {
     "counterfactual": CounterfactualWatcher,
@@ -128,11 +136,23 @@ def _nudge(p: Params, rng: np.random.Generator, scale: float) -> Params:
 
 @dataclass(frozen=True)
 class GroupScore:
+    """One fitting folder under a panel: its bins [%], mean, important objects and how
+    many of them are pedestrians, and its worst bin's distance from HOIST's [points]."""
+
     name: str
     bins: tuple[float, float, float, float]
     mean: float
-    pedestrian_share: float
-    loss: float
+    important: int
+    pedestrians: int
+    worst_bin: float
+
+    @property
+    def pedestrian_share(self) -> float:
+        return 100.0 * self.pedestrians / max(self.important, 1)
+
+
+HOIST_PED_SHARE = 100.0 * HOIST_CLASSES["pedestrian"] / sum(HOIST_CLASSES.values())
+MEAN_SLACK = 0.13  # the mean may stray this far from HOIST's 1.57 unpenalised (bounds 1.4-1.8)
 
 
 def score_group(panel: Panel, name: str, table: FeatureTable) -> GroupScore:
@@ -141,21 +161,23 @@ def score_group(panel: Panel, name: str, table: FeatureTable) -> GroupScore:
     counts = np.bincount(table.scene[imp], minlength=len(table.scenes))
     bins = histogram(counts.tolist())
     mean = float(counts.mean()) if counts.size else math.nan
-    n_imp = int(imp.sum())
-    ped = 100.0 * float((imp & table.person).sum()) / max(n_imp, 1)
-    hoist_ped = 100.0 * HOIST_CLASSES["pedestrian"] / sum(HOIST_CLASSES.values())
-    # squared excess over a 3-point safety margin per bin (much more beyond 4.5 points:
-    # the target is every bin within 5), the mean's distance from HOIST's (more outside
-    # 1.45-1.75), and weakly the pedestrian share
-    loss = sum(max(abs(a - b) - 3.0, 0.0) ** 2 + 20.0 * max(abs(a - b) - 4.5, 0.0) ** 2
-               + 0.05 * (a - b) ** 2 for a, b in zip(bins, HOIST_BINS, strict=True))  # fmt: skip
-    loss += 400.0 * (mean - HOIST_MEAN) ** 2 + 4000.0 * max(abs(mean - HOIST_MEAN) - 0.18, 0) ** 2
-    loss += 0.02 * (ped - hoist_ped) ** 2
-    return GroupScore(name, bins, mean, ped, loss)
+    worst = max(abs(a - b) for a, b in zip(bins, HOIST_BINS, strict=True))
+    return GroupScore(name, bins, mean, int(imp.sum()), int((imp & table.person).sum()), worst)
 
 
-def _total(scores: Sequence[GroupScore]) -> float:
-    return max(s.loss for s in scores) + sum(s.loss for s in scores) / len(scores)
+def total_loss(scores: Sequence[GroupScore]) -> float:
+    """The fit's objective, per network kind (every folder scored on its own): the worst
+    folder's worst bin deviation [points] first, then the average folder's, each folder's
+    mean outside HOIST's +-:data:`MEAN_SLACK`, the pooled pedestrian share's distance from
+    HOIST's 7 %, and a small sum of squares that breaks ties toward closer bins."""
+    worst = [s.worst_bin for s in scores]
+    loss = max(worst) + 0.25 * sum(worst) / len(worst)
+    loss += 20.0 * sum(max(abs(s.mean - HOIST_MEAN) - MEAN_SLACK, 0.0) for s in scores)
+    imp = sum(s.important for s in scores)
+    ped = 100.0 * sum(s.pedestrians for s in scores) / max(imp, 1)
+    loss += 0.2 * abs(ped - HOIST_PED_SHARE)
+    sq = sum((a - b) ** 2 for s in scores for a, b in zip(s.bins, HOIST_BINS, strict=True))
+    return loss + 0.002 * sq / len(scores)
 
 
 def fit_panel(
@@ -174,7 +196,7 @@ def fit_panel(
     def evaluate(p: Params) -> tuple[float, list[GroupScore]]:
         panel = make_panel(p)
         scores = [score_group(panel, name, t) for name, t in groups.items()]
-        return _total(scores), scores
+        return total_loss(scores), scores
 
     best = _random(rng)
     best_loss, best_scores = evaluate(best)

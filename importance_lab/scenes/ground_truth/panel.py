@@ -1,4 +1,4 @@
-"""The label-version-2 panel: virtual annotators of three kinds, each with its own thresholds.
+"""The label-version-3 panel: virtual annotators of three kinds, each with its own thresholds.
 
 HOIST asked its annotators to mark the objects they would watch out for to drive the ego
 safely if they took control at the last frame. The panel models three kinds of people
@@ -13,13 +13,19 @@ estimator's:
 * **situational** (``SituationalWatcher``): attends to what SUMO's driver model of the ego
   attends to: its leader (within a time headway), a vehicle about to enter its lane,
   junction foes arriving about when the ego does, pedestrians on crossings its route
-  crosses, the follower while the ego brakes, a follower that is very close, and
-  whatever is right beside the ego (footprint gap below ``close_m``);
+  crosses, the follower while the ego brakes, a follower that is very close, whatever is
+  right beside the ego (footprint gap below ``close_m``), the nearest vehicle on the
+  ego's route ahead in any lane (within a headway), and any road user in front that
+  enters, crosses or stands on the ego's path within ``path_look_s``;
 * **risk** (``RiskWatcher``): marks objects whose footprint, grown by a safety buffer and
   extrapolated at constant velocity and heading together with the ego's, comes within
   ``ttc_s`` of a collision (reaction margin) or within ``gap_m`` in the factual future
   up to ``look_s``, or within ``what_if_gap_m`` if the ego or the object did something
   sudden (the ego's and the object's own counterfactual rollouts).
+
+Every annotator also always watches at least one object (``watch_one_m``): in a scene
+where it marks nothing, it marks the object the ego meets first
+(:attr:`FeatureTable.watch_distance`) if that is within ``watch_one_m``.
 
 Marks per object = how many annotators mark it; the paper's rule then applies
 (important if marks >= floor(0.6 N), unimportant if marks <= floor(0.2 N)). Every
@@ -32,6 +38,8 @@ This module must not import the estimator, planner or scoring packages.
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -44,7 +52,14 @@ import yaml
 from importance_lab.label_rule import important_threshold
 from importance_lab.scenes.ground_truth.features import BIN_S, FAR, TTC_BUFFERS, SceneFeatures
 
-LABEL_VERSION = 2
+LABEL_VERSION = 3
+# Label versions: 1 = seven counterfactual annotators (no panel file); 2 = the first fit of
+# this panel (9 annotators, 3 kinds, ground-truth features v1); 3 = this panel refitted
+# with the path / route-ahead features and "watch at least one" (features v2). A version
+# names one fitted panel: a panel file claiming a version listed here must carry exactly
+# the parameters fitted for it (:func:`panel_digest`), so refitted labels can never pass
+# for, and be mixed with, the labels of an earlier fit. Give a refit a new version.
+FITTED_PANELS = {3: "0850fc3a0042fe8a"}
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 CF_VARIANTS = ("remove", "brake", "speed_up", "lane_left", "lane_right", "step_out")
@@ -57,7 +72,9 @@ SITUATION_KEYS = (
     "junction_foe_speed",
     "junction_ego_yields",
     "crossing_ego_dist",
+    "route_ahead_dist",
 )
+GEOMETRY_KEYS = ("lon", "lat", "rel_yaw", "speed")
 
 
 class FeatureTable:
@@ -80,6 +97,9 @@ class FeatureTable:
         self.gap_cf = np.full((m, n_bins), FAR)
         self.ttc = np.full((m, len(TTC_BUFFERS), n_bins), FAR)
         self.sit = {k: np.full(m, FAR) for k in SITUATION_KEYS}
+        self.path_gap = np.full((m, n_bins), FAR)
+        self.path_s = np.full((m, n_bins), FAR)
+        self.geo = {k: np.zeros(m) for k in GEOMETRY_KEYS}
         for j, o in enumerate(objs):
             for v, (pos, speed) in o.cf.items():
                 self.cf_pos[j, CF_VARIANTS.index(v), : len(pos)] = pos
@@ -92,8 +112,23 @@ class FeatureTable:
             for key, value in o.situation.items():
                 if key in self.sit:
                     self.sit[key][j] = value
+            self.path_gap[j, : len(o.path_gap)] = o.path_gap
+            self.path_s[j, : len(o.path_s)] = o.path_s
+            for key in GEOMETRY_KEYS:
+                self.geo[key][j] = o.geometry.get(key, 0.0)
         self.ego_speed = np.array([s.ego_speed for s in self.scenes])[self.scene]
         self.ego_accel = np.array([s.ego_accel for s in self.scenes])[self.scene]
+        self.watch_distance = self._watch_distance()
+
+    def _watch_distance(self) -> FloatArray:
+        """How far [m] the ego has to go to meet each object, the order in which a driver
+        would name "the one to watch": a vehicle on its route ahead (any lane) by driving
+        distance, else an object in front by distance, else (behind or beside) its
+        distance plus 10 m."""
+        ahead = np.minimum(self.sit["route_ahead_dist"], self.sit["leader_gap"])
+        front = np.where(self.geo["lon"] > 0.0, self.distance, self.distance + 10.0)
+        out: FloatArray = np.minimum(ahead, front)
+        return out
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -112,6 +147,18 @@ class FeatureTable:
         rank[order] = np.arange(order.size) - start
         return (score > 0) & (rank < k)
 
+    def at_least_one(self, marked: BoolArray, within_m: float) -> BoolArray:
+        """``marked``, plus, in every scene where nothing is marked, the object with the
+        smallest :attr:`watch_distance` if that is within ``within_m`` (a person watching
+        the road always watches at least the most relevant object near the ego)."""
+        if within_m <= 0.0 or not marked.size:
+            return marked
+        n_scenes = len(self.scenes)
+        has = np.bincount(self.scene[marked], minlength=n_scenes) > 0
+        score = np.where(self.watch_distance <= within_m, 1.0 / (1.0 + self.watch_distance), 0)
+        first = self.top_k(score, 1)
+        return marked | (first & ~has[self.scene])
+
 
 @dataclass(frozen=True)
 class CounterfactualWatcher:
@@ -123,6 +170,7 @@ class CounterfactualWatcher:
     speed_tol_mps: float
     top_k: int
     radius_m: float
+    watch_one_m: float
     kind: str = "counterfactual"
 
     def marks(self, t: FeatureTable) -> BoolArray:
@@ -131,7 +179,7 @@ class CounterfactualWatcher:
             t.cf_pos[:, :, b] / self.path_tol_m, t.cf_speed[:, :, b] / self.speed_tol_mps
         ).max(axis=1)
         score = np.where((effect > 1.0) & (t.distance <= self.radius_m), effect, 0.0)
-        return t.top_k(score, self.top_k)
+        return t.at_least_one(t.top_k(score, self.top_k), self.watch_one_m)
 
 
 @dataclass(frozen=True)
@@ -149,7 +197,12 @@ class SituationalWatcher:
     follower_gap_m: float
     follower_close_m: float
     close_m: float
+    ahead_headway_s: float
+    ahead_min_gap_m: float
+    path_look_s: float
+    path_m: float
     top_k: int
+    watch_one_m: float
     kind: str = "situational"
 
     def marks(self, t: FeatureTable) -> BoolArray:
@@ -173,8 +226,17 @@ class SituationalWatcher:
              s["follower_gap"], t.gap_f[:, 0]]
         )  # fmt: skip
         close = t.gap_f[:, 0] <= self.close_m  # right beside the ego now
-        hit = leader | merging | junction | crossing | follower | close
-        return t.top_k(np.where(hit, 1.0 / (1.0 + nearest), 0.0), self.top_k)
+        # the nearest vehicle on the ego's route ahead, in any lane, within a headway
+        reach = np.maximum(self.ahead_min_gap_m, self.ahead_headway_s * v)
+        ahead_d = np.where(s["route_ahead_dist"] <= reach, s["route_ahead_dist"], FAR)
+        ahead = t.top_k(np.where(ahead_d < FAR, 1.0 / (1.0 + ahead_d), 0.0), 1)
+        # a road user in front that enters (crosses, stands on) the ego's path soon
+        b = t.bin_of(self.path_look_s)
+        on_path = (t.path_gap[:, b] <= self.path_m) & (t.geo["lon"] > 0.0)
+        hit = leader | merging | junction | crossing | follower | close | ahead | on_path
+        nearest = np.minimum(nearest, t.watch_distance)
+        marked = t.top_k(np.where(hit, 1.0 / (1.0 + nearest), 0.0), self.top_k)
+        return t.at_least_one(marked, self.watch_one_m)
 
 
 @dataclass(frozen=True)
@@ -188,6 +250,7 @@ class RiskWatcher:
     gap_m: float
     what_if_gap_m: float
     top_k: int
+    watch_one_m: float
     kind: str = "risk"
 
     def marks(self, t: FeatureTable) -> BoolArray:
@@ -199,7 +262,8 @@ class RiskWatcher:
         # what if I sped up or braked, or it braked / sped up / cut in: the footprints
         # come this close in one of those rollouts
         hit = (ttc < self.ttc_s) | (gap < self.gap_m) | (t.gap_cf[:, b] < self.what_if_gap_m)
-        return t.top_k(np.where(hit, 1.0 / (0.1 + np.minimum(ttc, gap)), 0.0), self.top_k)
+        marked = t.top_k(np.where(hit, 1.0 / (0.1 + np.minimum(ttc, gap)), 0.0), self.top_k)
+        return t.at_least_one(marked, self.watch_one_m)
 
 
 Annotator = CounterfactualWatcher | SituationalWatcher | RiskWatcher
@@ -243,6 +307,11 @@ class Panel:
     def important_threshold(self) -> int:
         return important_threshold(self.n)
 
+    def digest(self) -> str:
+        """Short fingerprint of the annotators' parameters (not the provenance)."""
+        body = json.dumps([asdict(a) for a in self.annotators], sort_keys=True)
+        return hashlib.sha256(body.encode()).hexdigest()[:16]
+
     def to_yaml(self) -> str:
         body = {
             "label_version": self.label_version,
@@ -272,13 +341,36 @@ def load_panel(path: Path) -> Panel:
                 f"{path}: annotator {i} ({kind}) needs fields {sorted(names)}, got {sorted(item)}"
             )
         out.append(cls(**item))
-    version = int(data.get("label_version", LABEL_VERSION))
-    return Panel(tuple(out), version, str(data.get("provenance", "")))
+    if "label_version" not in data:
+        raise ValueError(f"{path}: a panel file must name its label_version")
+    panel = Panel(tuple(out), int(data["label_version"]), str(data.get("provenance", "")))
+    check_version(panel, str(path))
+    return panel
 
 
-DEFAULT_PANEL_FILE = Path(__file__).with_name("panel_v2.yaml")
+def check_version(panel: Panel, where: str) -> None:
+    """Refuse a panel whose label version names another panel's labels.
+
+    :raises ValueError: for versions of earlier definitions (< 3, another panel structure)
+        and for a version of :data:`FITTED_PANELS` with parameters other than its fit's.
+    """
+    v = panel.label_version
+    if v < 3:
+        raise ValueError(f"{where}: label versions 1 and 2 are earlier definitions; "
+                         "a panel of this kind needs label_version >= 3")  # fmt: skip
+    want = FITTED_PANELS.get(v)
+    if want is not None and panel.digest() != want:
+        raise ValueError(
+            f"{where}: label_version {v} is the fitted panel {want}, but these parameters "
+            f"are {panel.digest()}; give a refitted or edited panel a label_version of its "
+            f"own (not one of {sorted(FITTED_PANELS)}) so its labels cannot be mixed with "
+            "another panel's"
+        )
+
+
+DEFAULT_PANEL_FILE = Path(__file__).with_name("panel_v3.yaml")
 
 
 def default_panel() -> Panel:
-    """The fitted panel shipped with the package (``panel_v2.yaml``, written by the fit)."""
+    """The fitted panel shipped with the package (``panel_v3.yaml``, written by the fit)."""
     return load_panel(DEFAULT_PANEL_FILE)
