@@ -78,8 +78,8 @@ def test_blocking_lead_features_and_marks_far_parked_car_none(scripted):
     assert marks["lead"] >= default_panel().important_threshold()
 
 
-def test_rollouts_leave_out_road_users_far_from_the_ego(scripted, tmp_path):
-    state, _, actors = scripted
+def test_rollouts_leave_out_road_users_far_from_the_ego(scripted):
+    state = scripted[0]
     sim.restore(state)
     pruned = rollouts.prune_state(state, set(), radius=60.0)
     assert pruned != state and pruned.is_file()

@@ -131,7 +131,8 @@ def _situational(**kw):
     base = dict(leader_headway_s=0.0, leader_min_gap_m=0.0, merging_m=0.0, junction_s=0.0,
                 junction_window_s=0.0, crossing_m=0.0, follower_brake_mps2=9.0,
                 follower_gap_m=0.0, follower_close_m=0.0, close_m=0.0, ahead_headway_s=0.0,
-                ahead_min_gap_m=0.0, path_look_s=3.0, path_m=0.0, top_k=9, watch_one_m=0.0)  # fmt: skip
+                ahead_min_gap_m=0.0, path_look_s=3.0, path_m=0.0, top_k=9,
+                watch_one_m=0.0)  # fmt: skip
     return SituationalWatcher("s", **{**base, **kw})
 
 
