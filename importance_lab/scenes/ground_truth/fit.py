@@ -2,15 +2,16 @@
 
 The only target is how many objects people marked important per clip in HOIST (share of
 clips with 0, 1, 2, >2 important objects and the mean, :mod:`importance_lab.scenes.stats`)
-plus, weakly, the share of pedestrians among them. No estimator or baseline score is
+plus the share of pedestrians among them (HOIST: 45 of 642, 7 %). No estimator or baseline score is
 ever computed or read here.
 
 The panel has three annotators per kind (cautious, typical, relaxed). The search runs
 over each kind's *typical* thresholds within human-scale bounds (horizons of 1.5-4 s,
 reaction margins of 0.6-3 s, ...); the cautious and relaxed members are fixed spreads of
-it (:data:`SPREAD`). A seeded random search is followed by a local refinement; every
-fitting folder (e.g. one per network kind) is scored on its own and the worst folder
-counts most, so the panel fits every kind of network, not only their pool.
+it (:data:`SPREAD`). A seeded random search is followed by a local refinement. The
+objective (:func:`total_loss`) is per network kind: every fitting folder (one per kind)
+is scored on its own and the worst folder's worst bin counts in full, so the panel fits
+every kind of network, not only their pool.
 """
 
 from __future__ import annotations
@@ -168,14 +169,15 @@ def score_group(panel: Panel, name: str, table: FeatureTable) -> GroupScore:
 def total_loss(scores: Sequence[GroupScore]) -> float:
     """The fit's objective, per network kind (every folder scored on its own): the worst
     folder's worst bin deviation [points] first, then the average folder's, each folder's
-    mean outside HOIST's +-:data:`MEAN_SLACK`, the pooled pedestrian share's distance from
-    HOIST's 7 %, and a small sum of squares that breaks ties toward closer bins."""
+    mean outside HOIST's +-:data:`MEAN_SLACK` (x20 per unit), the pooled pedestrian
+    share's distance from HOIST's 7 % (1 per point), and a small sum of squares that
+    breaks ties toward closer bins."""
     worst = [s.worst_bin for s in scores]
     loss = max(worst) + 0.25 * sum(worst) / len(worst)
     loss += 20.0 * sum(max(abs(s.mean - HOIST_MEAN) - MEAN_SLACK, 0.0) for s in scores)
     imp = sum(s.important for s in scores)
     ped = 100.0 * sum(s.pedestrians for s in scores) / max(imp, 1)
-    loss += 0.2 * abs(ped - HOIST_PED_SHARE)
+    loss += 1.0 * abs(ped - HOIST_PED_SHARE)
     sq = sum((a - b) ** 2 for s in scores for a, b in zip(s.bins, HOIST_BINS, strict=True))
     return loss + 0.002 * sq / len(scores)
 

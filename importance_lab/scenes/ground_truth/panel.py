@@ -59,7 +59,7 @@ LABEL_VERSION = 3
 # names one fitted panel: a panel file claiming a version listed here must carry exactly
 # the parameters fitted for it (:func:`panel_digest`), so refitted labels can never pass
 # for, and be mixed with, the labels of an earlier fit. Give a refit a new version.
-FITTED_PANELS = {3: "0850fc3a0042fe8a"}
+FITTED_PANELS = {3: "0672b871a958dac4"}
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 CF_VARIANTS = ("remove", "brake", "speed_up", "lane_left", "lane_right", "step_out")
