@@ -1,31 +1,57 @@
 """HUD latency: from the estimator's publish to the page having drawn the tick.
 
-Real estimator output (a bag replayed offline, :func:`replay_ticks`) is published over DDS
-at the LiDAR rate by an in-process stand-in for the estimator, each
-``ObjectImportanceArray`` (and its ``ego_plan``) stamped with the wall-clock time of its
-publish. The ``hud`` node runs as its own process, as deployed; headless Chromium shows
-the page, which records per drawn tick ``drawn - header stamp`` on the same clock
-(``window.hud.latencies``; "drawn" = the end of the ``requestAnimationFrame`` callback
-that painted it). Ticks the page received but never drew (a newer one arrived first) are
-counted as superseded, ticks it never received as lost.
+Real estimator output (the bags replayed offline) is published over DDS at the LiDAR rate
+by a stand-in for the estimator in a process of its own (:mod:`importance_lab.hud.talker`),
+each ``ObjectImportanceArray`` (and its ``ego_plan``) stamped with the wall-clock time
+just before its publish. The ``hud`` node runs as its own process, as deployed; headless
+Chromium shows the page, which records per received tick its times on the same clock
+(``window.hud.ticks``): the hud node's callback, its WebSocket send, the page's
+``onmessage``, and "drawn" = the end of the ``requestAnimationFrame`` callback that painted
+it. Every published tick counts in the percentiles: one superseded by a newer tick before
+its frame counts until the frame that showed the newer one, one the page never got as
+infinite (and as lost).
 """
 
 from __future__ import annotations
 
 import json
-import threading
-import time
-from dataclasses import asdict, dataclass
+import sys
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from importance_lab.evaluation.params import node_values
-from importance_lab.evaluation.replay import ReplaySettings, replay_ticks
 from importance_lab.hud.browser import browser_page
 from importance_lab.hud.stack import Stack, free_port, start_hud
-from importance_node.parameters import estimator_config
-from msg_adapters.importance import ego_plan_path, object_importance_array_from_result
-from msg_adapters.time import stamp_from_ns
+
+TALKER_TIMEOUT_S = 300.0  # the talker's offline replay of the bags, before it publishes
+HOPS = ("publish", "to_node", "in_node", "to_page", "to_drawn")
+HOP_WORDS = {
+    "publish": "stamp -> publish() returned (stand-in publisher)",
+    "to_node": "stamp -> hud node callback",
+    "in_node": "hud node callback -> sent by its WebSocket loop",
+    "to_page": "sent -> page onmessage",
+    "to_drawn": "page onmessage -> drawn",
+}
+
+
+@dataclass(frozen=True)
+class Spread:
+    """Nearest-rank percentiles [ms] of one series; ``inf`` entries are ticks never seen."""
+
+    n: int
+    p50_ms: float
+    p95_ms: float
+    p99_ms: float
+    max_ms: float
+
+    @classmethod
+    def of(cls, values: list[float]) -> Spread:
+        return cls(len(values), _percentile(values, 50), _percentile(values, 95),
+                   _percentile(values, 99), max(values, default=float("nan")))  # fmt: skip
+
+    def text(self) -> str:
+        return (f"p50 {self.p50_ms:.1f}  p95 {self.p95_ms:.1f}  p99 {self.p99_ms:.1f}  "
+                f"max {self.max_ms:.1f} ms")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -34,6 +60,7 @@ class HudLatency:
     received: int
     drawn: int
     superseded: int
+    lost: int
     p50_ms: float
     p95_ms: float
     p99_ms: float
@@ -42,24 +69,27 @@ class HudLatency:
     objects_mean: float
     scenes: list[str]
     warmup: int = 0
-    # p50 / p99 [ms] from the publish to: the hud node's callback, the page's onmessage
-    node_p50_ms: float = float("nan")
-    node_p99_ms: float = float("nan")
-    page_p50_ms: float = float("nan")
-    page_p99_ms: float = float("nan")
+    hops: dict[str, Spread] = field(default_factory=dict)
+    sender_late_p99_ms: float = float("nan")
+    # per published tick: stamp, hud node callback, sent, page onmessage, drawn [ms epoch]
+    # (null after the stamp when it never reached the page), publish() returned
+    per_tick: list[list[float | None]] = field(default_factory=list)
 
     def summary(self) -> str:
-        return (
-            f"HUD publish -> drawn over {self.drawn} drawn ticks after {self.warmup} warm-up "
-            f"({self.published} published at {self.rate_hz:g} Hz, {self.received} received, "
-            f"{self.superseded} superseded, {self.objects_mean:.1f} objects/tick, scenes "
-            f"{', '.join(self.scenes)}):\n"
+        lines = [
+            f"HUD publish -> drawn over all {self.published} published ticks after "
+            f"{self.warmup} warm-up ({self.rate_hz:g} Hz, {self.objects_mean:.1f} objects/tick, "
+            f"scenes {', '.join(self.scenes)}): {self.received} received, {self.drawn} drawn "
+            f"in their own frame, {self.superseded} superseded (counted at the frame that "
+            f"replaced them), {self.lost} lost (counted as infinite)",
             f"  p50 {self.p50_ms:.1f} ms  p95 {self.p95_ms:.1f} ms  p99 {self.p99_ms:.1f} ms"
-            f"  max {self.max_ms:.1f} ms\n"
-            f"  stages (p50 / p99): publish -> hud node {self.node_p50_ms:.1f} / "
-            f"{self.node_p99_ms:.1f} ms, -> page received {self.page_p50_ms:.1f} / "
-            f"{self.page_p99_ms:.1f} ms"
-        )
+            f"  max {self.max_ms:.1f} ms",
+            "  hops:",
+        ]
+        lines += [f"    {HOP_WORDS[h]:<50} {self.hops[h].text()}" for h in HOPS if h in self.hops]
+        lines.append(f"  stand-in publisher late on its 1/rate schedule: p99 "
+                     f"{self.sender_late_p99_ms:.1f} ms (not part of the latency)")  # fmt: skip
+        return "\n".join(lines)
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -70,119 +100,67 @@ def _percentile(values: list[float], q: float) -> float:
     return ordered[rank]  # nearest rank
 
 
-def estimator_messages(bags: list[Path], params: list[Path]) -> list[tuple[Any, Any]]:
-    """(ObjectImportanceArray, Path) per tick of the bags, as the node would publish."""
-    values = node_values(params)
-    config, settings = estimator_config(values), ReplaySettings.from_node(values)
-    out = []
-    for bag in bags:
-        for tick, result in replay_ticks(bag, config, settings):
-            frame = "ego_vehicle"
-            out.append((object_importance_array_from_result(result, tick.objects, frame),
-                        ego_plan_path(result, frame)))  # fmt: skip
-    if not out:
-        raise ValueError(f"no ticks in {[str(b) for b in bags]}")
-    return out
-
-
-class _Publisher:
-    """The estimator's two output topics, published from this process."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from importance_msgs.msg import ObjectImportanceArray
-        from nav_msgs.msg import Path as PathMsg
-        from rclpy.context import Context
-
-        from importance_lab.dds import qos
-
-        self._rclpy = rclpy
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node: Any = rclpy.create_node("importance_estimator", context=self.context)
-        self.objects = self.node.create_publisher(ObjectImportanceArray, "~/objects", qos.PROBE)
-        self.plan = self.node.create_publisher(PathMsg, "~/ego_plan", qos.PROBE)
-
-    def matched(self) -> bool:
-        return bool(self.objects.get_subscription_count() and self.plan.get_subscription_count())
-
-    def publish(self, objects: Any, plan: Any) -> None:
-        stamp = stamp_from_ns(time.time_ns())  # the publish time is the header stamp
-        objects.header.stamp = plan.header.stamp = stamp
-        for pose in plan.poses:
-            pose.header.stamp = stamp
-        self.objects.publish(objects)
-        self.plan.publish(plan)
-
-    def close(self) -> None:
-        self.node.destroy_node()
-        self._rclpy.shutdown(context=self.context)
+def tally(sent: list[tuple[int, int, float]], records: list[list[float]]) -> dict[str, Any]:
+    """Per published tick ``(stamp ns, publish returned ns, lateness ms)`` and the page's
+    records (``window.hud.ticks``): the latency of every published tick (``inf`` when the
+    page never got it) and each hop's spread over the ticks that reached it."""
+    # the page's stamp is the hud node's ``stamp_ns / 1e6``, exact through JSON: the same float
+    by_stamp = {r[0]: r for r in records}
+    total: list[float] = []
+    hops: dict[str, list[float]] = {h: [] for h in HOPS}
+    rows: list[list[float | None]] = []
+    superseded = 0
+    for stamp_ns, returned_ns, _ in sent:
+        hops["publish"].append((returned_ns - stamp_ns) / 1e6)
+        r = by_stamp.get(stamp_ns / 1e6)
+        rows.append([stamp_ns / 1e6, *(r[1:5] if r else [None] * 4), returned_ns / 1e6])
+        if r is None:
+            total.append(float("inf"))
+            continue
+        stamp, node, out, page, drawn, own_frame = r
+        superseded += 0 if own_frame else 1
+        total.append(drawn - stamp)
+        for hop, (a, b) in zip(HOPS[1:], ((stamp, node), (node, out), (out, page), (page, drawn)),
+                               strict=True):  # fmt: skip
+            hops[hop].append(b - a)
+    lost = sum(1 for t in total if t == float("inf"))
+    return {"total": total, "hops": {h: Spread.of(v) for h, v in hops.items()}, "lost": lost,
+            "received": len(sent) - lost, "superseded": superseded,
+            "late": _percentile([late for _, _, late in sent], 99), "rows": rows}  # fmt: skip
 
 
 def run_bench(bags: list[Path], params: list[Path], ticks: int, rate_hz: float,
               logs: Path, warmup: int = 10) -> HudLatency:  # fmt: skip
     """Publish ``warmup`` + ``ticks`` ticks (cycling through the bags' ticks) and measure
     the last ``ticks`` in the page (the first frames pay for page layout and script JIT)."""
-    messages = estimator_messages(bags, params)
-    stack, publisher = Stack(logs), _Publisher()
+    stack = Stack(logs)
+    out = Path(logs) / "sent.json"
+    cmd = [sys.executable, "-m", "importance_lab.hud.talker", *map(str, bags), "--out", str(out),
+           *[a for p in params for a in ("--params-file", str(p))], "--warmup", str(warmup),
+           "--ticks", str(ticks), "--rate", str(rate_hz)]  # fmt: skip
     try:
         url = start_hud(stack, free_port())
         with browser_page() as page:
             page.goto(url)
             page.wait_for_function("window.hud.connects >= 1", timeout=15_000)
-            deadline = time.monotonic() + 15.0
-            while not publisher.matched() and time.monotonic() < deadline:
-                time.sleep(0.05)
-            _drive(page, publisher, messages, warmup, rate_hz)
-            page.evaluate("() => { window.hud.latencies = []; window.hud.stages = [];"
-                          " window.hud.received = 0; window.hud.superseded = 0; }")  # fmt: skip
-            _drive(page, publisher, messages[warmup:] + messages[:warmup], ticks, rate_hz)
-            stats = page.evaluate("() => ({latencies: window.hud.latencies, "
-                                  "stages: window.hud.stages, "
-                                  "received: window.hud.received, "
-                                  "superseded: window.hud.superseded})")  # fmt: skip
+            # No Playwright call while the ticks go: the page runs undisturbed.
+            stack.play(cmd, timeout=TALKER_TIMEOUT_S + (warmup + ticks) / rate_hz)
+            page.wait_for_timeout(500)  # the last tick's frame
+            stats = page.evaluate("() => ({ticks: window.hud.ticks})")
     finally:
-        publisher.close()
         stack.close()
-    lat = [float(v) for v in stats["latencies"]]
-    node = [float(v[0]) for v in stats["stages"]]
-    page_ms = [float(v[1]) for v in stats["stages"]]
-    objects = [len(m.objects) for m, _ in messages]
+    talked = json.loads(out.read_text())
+    sent = [(int(a), int(b), float(c)) for a, b, c in talked["sent"]]
+    t = tally(sent, stats["ticks"])
+    total = t["total"]
     return HudLatency(
-        published=ticks, received=int(stats["received"]), drawn=len(lat),
-        superseded=int(stats["superseded"]), p50_ms=_percentile(lat, 50),
-        p95_ms=_percentile(lat, 95), p99_ms=_percentile(lat, 99),
-        max_ms=max(lat, default=float("nan")), rate_hz=rate_hz,
-        objects_mean=sum(objects) / len(objects), scenes=[b.name for b in bags], warmup=warmup,
-        node_p50_ms=_percentile(node, 50), node_p99_ms=_percentile(node, 99),
-        page_p50_ms=_percentile(page_ms, 50), page_p99_ms=_percentile(page_ms, 99),
+        published=len(sent), received=t["received"], drawn=t["received"] - t["superseded"],
+        superseded=t["superseded"], lost=t["lost"], p50_ms=_percentile(total, 50),
+        p95_ms=_percentile(total, 95), p99_ms=_percentile(total, 99),
+        max_ms=max(total, default=float("nan")), rate_hz=rate_hz,
+        objects_mean=float(talked["objects_mean"]), scenes=[b.name for b in bags], warmup=warmup,
+        hops=t["hops"], sender_late_p99_ms=t["late"], per_tick=t["rows"],
     )  # fmt: skip
-
-
-def _drive(page: Any, publisher: _Publisher, messages: list[tuple[Any, Any]], ticks: int,
-           rate_hz: float) -> None:  # fmt: skip
-    """Send ``ticks`` ticks from a thread; Playwright's sync API stays in this one."""
-    done = threading.Event()
-    sender = threading.Thread(target=_send, args=(publisher, messages, ticks, rate_hz, done),
-                              daemon=True)  # fmt: skip
-    sender.start()
-    while not done.is_set():
-        page.wait_for_timeout(100)
-    page.wait_for_timeout(500)  # the last tick's frame
-
-
-def _send(publisher: _Publisher, messages: list[tuple[Any, Any]], ticks: int, rate_hz: float,
-          done: threading.Event) -> None:  # fmt: skip
-    period = 1.0 / rate_hz
-    start = time.monotonic()
-    try:
-        for i in range(ticks):
-            delay = start + i * period - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            publisher.publish(*messages[i % len(messages)])
-    finally:
-        done.set()
 
 
 def write_json(result: HudLatency, path: Path) -> None:

@@ -13,12 +13,16 @@ from __future__ import annotations
 import asyncio
 import http
 import threading
+import time
 from collections.abc import Callable
 from importlib import resources
+from typing import Any
 
 from websockets.asyncio.server import Server, ServerConnection, broadcast, serve
 from websockets.datastructures import Headers
 from websockets.http11 import Request, Response
+
+from importance_node.consumers.hud_frames import encode
 
 STATIC = {
     "/": ("index.html", "text/html; charset=utf-8"),
@@ -114,8 +118,19 @@ class HudServer:
         if self._loop.is_running():
             self._loop.call_soon_threadsafe(self._broadcast, text)
 
+    def send_stamped(self, message: dict[str, Any], key: str = "sent_ms") -> None:
+        """Push ``message`` with ``message[key]`` = the wall-clock time [ms] at which the
+        loop encodes and writes it (the page's latency breakdown); thread-safe like :meth:`send`.
+        ``message`` must not be changed by the caller afterwards."""
+        if self._loop.is_running():
+            self._loop.call_soon_threadsafe(self._broadcast_stamped, message, key)
+
     def _broadcast(self, text: str) -> None:
         broadcast(self._clients, text)
+
+    def _broadcast_stamped(self, message: dict[str, Any], key: str) -> None:
+        message[key] = time.time() * 1e3
+        broadcast(self._clients, encode(message))
 
     def close(self) -> None:
         if self._loop.is_running():

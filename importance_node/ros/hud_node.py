@@ -80,9 +80,9 @@ class HudNode(Node):
             self._seq += 1
             self._last_tick_s, self._stale = self._now_s(), False
             self._last_stamp_ns = stamp_ns(msg.header)
-            text = encode(tick_message(msg, self._plan, self._alert, self._seq, received_ms,
-                                       self._settings.max_labels))  # fmt: skip
-        self._server.send(text)
+            message = tick_message(msg, self._plan, self._alert, self._seq, received_ms,
+                                   self._settings.max_labels)  # fmt: skip
+        self._server.send_stamped(message)  # encoded in the server's loop, stamped sent_ms
 
     def _on_plan(self, msg: Path) -> None:
         with self._lock:

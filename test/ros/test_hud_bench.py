@@ -8,16 +8,41 @@ from pathlib import Path
 
 import pytest
 
-from importance_lab.hud.bench import run_bench
+from importance_lab.hud.bench import HOPS, run_bench, tally
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.timeout(120)]
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_bench_measures_every_published_tick(repo_root: Path, tmp_path: Path) -> None:
     params = [repo_root / "config" / "estimator.yaml", repo_root / "config" / "calibration.yaml"]
     result = run_bench([repo_root / "bags" / "scene_1_002"], params, ticks=8, rate_hz=10.0,
                        logs=tmp_path, warmup=2)  # fmt: skip
-    assert result.published == 8 and result.received == 8
+    assert result.published == 8 and result.received == 8 and result.lost == 0
     assert result.drawn + result.superseded == result.received and result.drawn > 0
     assert math.isfinite(result.p99_ms) and 0.0 < result.p50_ms <= result.p99_ms <= result.max_ms
     assert result.objects_mean > 0 and result.scenes == ["scene_1_002"]
+    # every hop measured for every tick, on one clock: the hops add up to the total
+    assert all(result.hops[h].n == 8 for h in HOPS)
+    for row in result.per_tick:
+        stamp, node, sent, page, drawn, returned = row
+        assert stamp < returned and stamp <= node <= sent <= page <= drawn  # type: ignore[operator]
+
+
+def test_tally_counts_every_published_tick() -> None:
+    """Lost ticks count as infinite, superseded ones until the frame that replaced them."""
+    ms = 1_797_000_000_000.123
+    sent = [(int((ms + 100 * i) * 1e6), int((ms + 100 * i + 0.5) * 1e6), 0.0) for i in range(4)]
+    stamps = [s / 1e6 for s, _, _ in sent]
+    records = [
+        [stamps[0], stamps[0] + 1, stamps[0] + 2, stamps[0] + 3, stamps[0] + 10, 1],
+        [stamps[1], stamps[1] + 1, stamps[1] + 2, stamps[1] + 3, stamps[1] + 30, 0],
+        [stamps[2], stamps[2] + 1, stamps[2] + 2, stamps[2] + 3, stamps[2] + 20, 1],
+        [stamps[3] + 1e-3, 0, 0, 0, 0, 1],  # another tick's stamp: not this one
+    ]
+    t = tally(sent, records)
+    assert t["lost"] == 1 and t["received"] == 3 and t["superseded"] == 1
+    assert sorted(t["total"])[:3] == pytest.approx([10.0, 20.0, 30.0])
+    assert t["total"][3] == float("inf")
+    assert t["hops"]["to_drawn"].n == 3 and t["hops"]["publish"].p50_ms == pytest.approx(0.5, abs=1e-3)

@@ -2,13 +2,17 @@
 // Ego-centred view (x forward = up, y left = left), objects coloured green -> red by
 // importance, the important ones labelled with cause and time to conflict, the ego plan,
 // the alert as a banner. Reconnects by itself; "no data" when the stream is stale.
-// Timing: window.hud.latencies holds, per drawn tick, drawn time - header stamp [ms]
-// (both on this machine's clock; the hud bench publishes with stamp = publish time), and
-// window.hud.stages the same tick's [hud node received, page received] - stamp [ms].
+// Timing: window.hud.ticks holds one record per tick received, wall-clock times [ms] on
+// this machine's clock (the hud bench publishes with header stamp = publish time):
+// [stamp, hud node callback, hud node sent, page onmessage, drawn, own frame (1/0)].
+// "drawn" = the end of the requestAnimationFrame callback that painted it or, for a tick
+// superseded by a newer one before its frame came (own frame 0), of the frame that painted
+// the newer one (then it was out of date).
 "use strict";
 
+const TICK_RECORDS = 20000;
 const hud = {
-  latencies: [], stages: [], frames: 0, received: 0, superseded: 0, connects: 0,
+  ticks: [], frames: 0, received: 0, superseded: 0, connects: 0,
   staleTimeout: 0.5, viewRange: 40, maxLabels: 5, last: null, lastAt: 0, serverStale: true,
 };
 window.hud = hud;
@@ -21,6 +25,7 @@ const nodataEl = document.getElementById("nodata");
 const topEl = document.getElementById("top");
 const metaEl = document.getElementById("meta");
 let pending = null;
+let waiting = [];  // ticks received since the last frame (the newest is drawn)
 let scheduled = false;
 
 function nowMs() { return performance.timeOrigin + performance.now(); }
@@ -111,9 +116,12 @@ function draw() {
   drawScene(frame);
   drawSide(frame);
   hud.frames += 1;
-  hud.latencies.push(nowMs() - frame.stamp_ms);
-  hud.stages.push([frame.received_ms - frame.stamp_ms, frame.page_ms - frame.stamp_ms]);
-  if (hud.latencies.length > 20000) { hud.latencies.shift(); hud.stages.shift(); }
+  const drawn = nowMs();
+  for (const f of waiting) {
+    hud.ticks.push([f.stamp_ms, f.received_ms, f.sent_ms, f.page_ms, drawn, f === frame ? 1 : 0]);
+  }
+  waiting = [];
+  if (hud.ticks.length > TICK_RECORDS) { hud.ticks.splice(0, hud.ticks.length - TICK_RECORDS); }
 }
 
 function onTick(frame) {
@@ -124,6 +132,7 @@ function onTick(frame) {
   hud.serverStale = false;
   if (pending) { hud.superseded += 1; }  // only the newest is drawn at the next frame
   pending = frame;
+  waiting.push(frame);
   setStatus("live", "live");
   if (!scheduled) { scheduled = true; requestAnimationFrame(draw); }
 }
