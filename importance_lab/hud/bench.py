@@ -15,13 +15,16 @@ infinite (and as lost).
 from __future__ import annotations
 
 import json
+import os
 import sys
+import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from importance_lab.hud.browser import browser_page
+from importance_lab.hud.browser import DetachedBrowser
 from importance_lab.hud.stack import Stack, free_port, start_hud
+from importance_lab.hud.talker import SENDING
 
 TALKER_TIMEOUT_S = 300.0  # the talker's offline replay of the bags, before it publishes
 HOPS = ("publish", "to_node", "in_node", "to_page", "to_drawn")
@@ -71,6 +74,7 @@ class HudLatency:
     warmup: int = 0
     hops: dict[str, Spread] = field(default_factory=dict)
     sender_late_p99_ms: float = float("nan")
+    hud_cpu_ms_per_tick: float = float("nan")  # the hud node's CPU time while ticks go
     # per published tick: stamp, hud node callback, sent, page onmessage, drawn [ms epoch]
     # (null after the stamp when it never reached the page), publish() returned
     per_tick: list[list[float | None]] = field(default_factory=list)
@@ -89,6 +93,9 @@ class HudLatency:
         lines += [f"    {HOP_WORDS[h]:<50} {self.hops[h].text()}" for h in HOPS if h in self.hops]
         lines.append(f"  stand-in publisher late on its 1/rate schedule: p99 "
                      f"{self.sender_late_p99_ms:.1f} ms (not part of the latency)")  # fmt: skip
+        lines.append(
+            f"  hud node CPU {self.hud_cpu_ms_per_tick:.2f} ms per tick (all its threads)"
+        )
         return "\n".join(lines)
 
 
@@ -140,13 +147,20 @@ def run_bench(bags: list[Path], params: list[Path], ticks: int, rate_hz: float,
            "--ticks", str(ticks), "--rate", str(rate_hz)]  # fmt: skip
     try:
         url = start_hud(stack, free_port())
-        with browser_page() as page:
-            page.goto(url)
-            page.wait_for_function("window.hud.connects >= 1", timeout=15_000)
-            # No Playwright call while the ticks go: the page runs undisturbed.
-            stack.play(cmd, timeout=TALKER_TIMEOUT_S + (warmup + ticks) / rate_hz)
-            page.wait_for_timeout(500)  # the last tick's frame
-            stats = page.evaluate("() => ({ticks: window.hud.ticks})")
+        with DetachedBrowser(url, free_port()) as browser:
+            browser.evaluate("1", wait_for="window.hud.connects >= 1")
+            # No DevTools client attached while the ticks go (see DetachedBrowser).
+            talker = stack.start("player", cmd)  # "player": Session lets it end by design
+            stack.wait(lambda: SENDING in stack.log("player") or talker.poll() is not None,
+                       TALKER_TIMEOUT_S, "replaying the bags")  # fmt: skip
+            cpu0, wall0 = _cpu_s(stack.procs["hud"].pid), time.monotonic()
+            stack.wait(lambda: talker.poll() is not None, TALKER_TIMEOUT_S, "publishing")
+            hud_cpu = (_cpu_s(stack.procs["hud"].pid) - cpu0) / (time.monotonic() - wall0)
+            if talker.returncode != 0:
+                raise RuntimeError(f"talker exited with {talker.returncode}: "
+                                   f"{stack.log('player')[-2000:]}")  # fmt: skip
+            time.sleep(0.5)  # the last tick's frame
+            stats = browser.evaluate("({ticks: window.hud.ticks})")
     finally:
         stack.close()
     talked = json.loads(out.read_text())
@@ -160,7 +174,14 @@ def run_bench(bags: list[Path], params: list[Path], ticks: int, rate_hz: float,
         max_ms=max(total, default=float("nan")), rate_hz=rate_hz,
         objects_mean=float(talked["objects_mean"]), scenes=[b.name for b in bags], warmup=warmup,
         hops=t["hops"], sender_late_p99_ms=t["late"], per_tick=t["rows"],
+        hud_cpu_ms_per_tick=hud_cpu * 1e3 / rate_hz,
     )  # fmt: skip
+
+
+def _cpu_s(pid: int) -> float:
+    """User + system CPU time [s] of process ``pid``, all threads (``/proc/PID/stat``)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def write_json(result: HudLatency, path: Path) -> None:

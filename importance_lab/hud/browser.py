@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
 import tempfile
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -61,6 +63,13 @@ def chromium_path() -> Path:
     raise BrowserMissingError(f"no Chromium found; {INSTALL_HINT}")
 
 
+def _require_playwright() -> None:
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError as err:
+        raise BrowserMissingError(f"the playwright package is missing; {INSTALL_HINT}") from err
+
+
 @contextmanager
 def browser_page(width: int = 920, height: int = 600) -> Iterator[Any]:
     """A Playwright page in a fresh headless Chromium; closed (profile removed) on exit.
@@ -68,10 +77,9 @@ def browser_page(width: int = 920, height: int = 600) -> Iterator[Any]:
     :raises BrowserMissingError: Chromium or Playwright is missing.
     """
     executable = chromium_path()
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as err:
-        raise BrowserMissingError(f"the playwright package is missing; {INSTALL_HINT}") from err
+    _require_playwright()
+    from playwright.sync_api import sync_playwright
+
     profile = tempfile.mkdtemp(prefix="importance-chromium-")
     try:
         with sync_playwright() as pw:
@@ -85,3 +93,77 @@ def browser_page(width: int = 920, height: int = 600) -> Iterator[Any]:
                 context.close()
     finally:
         shutil.rmtree(profile, ignore_errors=True)
+
+
+class DetachedBrowser:
+    """Headless Chromium showing ``url`` with no DevTools client attached while it runs.
+
+    A Playwright session enables DevTools domains that instrument the page's traffic
+    (every WebSocket frame is copied to the driver process), which a deployed display
+    does not pay; a latency measurement attaches only to read the page (:meth:`evaluate`)
+    and detaches again. Chromium listens for DevTools on ``127.0.0.1:port`` only.
+    """
+
+    def __init__(self, url: str, port: int, width: int = 920, height: int = 600) -> None:
+        executable = chromium_path()
+        try:
+            import playwright.sync_api  # noqa: F401  (needed to read the page)
+        except ImportError as err:
+            raise BrowserMissingError(
+                f"the playwright package is missing; {INSTALL_HINT}"
+            ) from err
+        self.port = port
+        self._profile = tempfile.mkdtemp(prefix="importance-chromium-")
+        args = [str(executable), *FLAGS, f"--user-data-dir={self._profile}",
+                f"--remote-debugging-port={port}", "--remote-debugging-address=127.0.0.1",
+                f"--window-size={width},{height}", url]  # fmt: skip
+        self._proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                      start_new_session=True)  # fmt: skip
+
+    def evaluate(self, expression: str, wait_for: str | None = None,
+                 timeout_ms: float = 15_000) -> Any:  # fmt: skip
+        """Attach, (wait until ``wait_for`` is true,) evaluate ``expression``, detach."""
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as pw:
+            browser = _connect(pw, f"http://127.0.0.1:{self.port}", timeout_ms)
+            try:
+                page = browser.contexts[0].pages[0]
+                if wait_for is not None:
+                    page.wait_for_function(wait_for, timeout=timeout_ms)
+                return page.evaluate(expression)
+            finally:
+                browser.close()  # over CDP: detaches; Chromium and the page go on
+
+    def close(self) -> None:
+        if self._proc.poll() is None:
+            self._proc.terminate()
+            try:
+                self._proc.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
+                self._proc.wait()
+        shutil.rmtree(self._profile, ignore_errors=True)
+
+    def __enter__(self) -> DetachedBrowser:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _connect(pw: Any, endpoint: str, timeout_ms: float) -> Any:
+    """``connect_over_cdp`` once Chromium listens and shows its page."""
+    deadline = time.monotonic() + timeout_ms / 1e3
+    while True:
+        try:
+            browser = pw.chromium.connect_over_cdp(endpoint, timeout=timeout_ms)
+            if browser.contexts and browser.contexts[0].pages:
+                return browser
+            browser.close()
+        except Exception:  # not listening yet (Playwright raises its own Error types)
+            if time.monotonic() > deadline:
+                raise
+        if time.monotonic() > deadline:
+            raise BrowserMissingError(f"Chromium at {endpoint} shows no page")
+        time.sleep(0.2)

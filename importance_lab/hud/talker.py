@@ -31,6 +31,7 @@ from importance_node.parameters import estimator_config
 from msg_adapters.importance import ego_plan_path, object_importance_array_from_result
 from msg_adapters.time import stamp_from_ns
 
+SENDING = "talker: sending"  # printed when the first tick goes
 MATCH_TIMEOUT_S = 20.0
 ACK_TIMEOUT_S = 5.0
 
@@ -134,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"talker: no hud subscription in {MATCH_TIMEOUT_S:.0f} s", file=sys.stderr)
                 return 1
             time.sleep(0.05)
+        print(SENDING, flush=True)
         send(publisher, messages, args.warmup, args.rate)
         time.sleep(0.5)  # the page is past the warm-up frames (layout, script JIT)
         publisher.sent.clear()
