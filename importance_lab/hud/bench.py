@@ -26,6 +26,8 @@ from importance_lab.hud.browser import DetachedBrowser
 from importance_lab.hud.stack import Stack, free_port, start_hud
 from importance_lab.hud.talker import SENDING
 
+SLOW_MS = 50.0  # the target: p99 <= 50 ms
+PROBE_MIN_MS = 10.0  # probe wake-ups this late are stalls
 TALKER_TIMEOUT_S = 300.0  # the talker's offline replay of the bags, before it publishes
 HOPS = ("publish", "to_node", "in_node", "to_page", "to_drawn")
 HOP_WORDS = {
@@ -75,6 +77,13 @@ class HudLatency:
     hops: dict[str, Spread] = field(default_factory=dict)
     sender_late_p99_ms: float = float("nan")
     hud_cpu_ms_per_tick: float = float("nan")  # the hud node's CPU time while ticks go
+    # the machine during the ticks (importance_lab.hud.probe, one per CPU): stalls
+    # [start ms epoch, ms, cpu] >= PROBE_MIN_MS; ticks over SLOW_MS, and those that overlap
+    # a probe stall (the CPU was not running this machine's work then)
+    probe_policy: str = ""
+    probe_stalls: list[list[float]] = field(default_factory=list)
+    slow_ticks: int = 0
+    slow_in_stall: int = 0
     # per published tick: stamp, hud node callback, sent, page onmessage, drawn [ms epoch]
     # (null after the stamp when it never reached the page), publish() returned
     per_tick: list[list[float | None]] = field(default_factory=list)
@@ -96,7 +105,18 @@ class HudLatency:
         lines.append(
             f"  hud node CPU {self.hud_cpu_ms_per_tick:.2f} ms per tick (all its threads)"
         )
+        if self.probe_policy:
+            lines.append(self._machine_line())
         return "\n".join(lines)
+
+    def _machine_line(self) -> str:
+        d = [s[1] for s in self.probe_stalls]
+        count = {ms: sum(1 for x in d if x >= ms) for ms in (10, 25, 50)}
+        return (f"  machine during the ticks ({self.probe_policy} probe per CPU, wake-ups "
+                f"late by): >=10 ms {count[10]}, >=25 ms {count[25]}, >=50 ms {count[50]}, "
+                f"worst {max(d, default=0.0):.1f} ms; ticks over {SLOW_MS:g} ms: "
+                f"{self.slow_ticks}, of them during a probe stall >= 10 ms: "
+                f"{self.slow_in_stall}")  # fmt: skip
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -150,6 +170,7 @@ def run_bench(bags: list[Path], params: list[Path], ticks: int, rate_hz: float,
         with DetachedBrowser(url, free_port()) as browser:
             browser.evaluate("1", wait_for="window.hud.connects >= 1")
             # No DevTools client attached while the ticks go (see DetachedBrowser).
+            probes = _start_probes(stack, Path(logs))
             talker = stack.start("player", cmd)  # "player": Session lets it end by design
             stack.wait(lambda: SENDING in stack.log("player") or talker.poll() is not None,
                        TALKER_TIMEOUT_S, "replaying the bags")  # fmt: skip
@@ -161,12 +182,14 @@ def run_bench(bags: list[Path], params: list[Path], ticks: int, rate_hz: float,
                                    f"{stack.log('player')[-2000:]}")  # fmt: skip
             time.sleep(0.5)  # the last tick's frame
             stats = browser.evaluate("({ticks: window.hud.ticks})")
+            machine = _stop_probes(stack, probes)
     finally:
         stack.close()
     talked = json.loads(out.read_text())
     sent = [(int(a), int(b), float(c)) for a, b, c in talked["sent"]]
     t = tally(sent, stats["ticks"])
     total = t["total"]
+    m = machine_stalls(t["rows"], machine)
     return HudLatency(
         published=len(sent), received=t["received"], drawn=t["received"] - t["superseded"],
         superseded=t["superseded"], lost=t["lost"], p50_ms=_percentile(total, 50),
@@ -174,8 +197,56 @@ def run_bench(bags: list[Path], params: list[Path], ticks: int, rate_hz: float,
         max_ms=max(total, default=float("nan")), rate_hz=rate_hz,
         objects_mean=float(talked["objects_mean"]), scenes=[b.name for b in bags], warmup=warmup,
         hops=t["hops"], sender_late_p99_ms=t["late"], per_tick=t["rows"],
-        hud_cpu_ms_per_tick=hud_cpu * 1e3 / rate_hz,
+        hud_cpu_ms_per_tick=hud_cpu * 1e3 / rate_hz, probe_policy=m["policy"],
+        probe_stalls=m["stalls"], slow_ticks=m["slow"], slow_in_stall=m["slow_in_stall"],
     )  # fmt: skip
+
+
+def _start_probes(stack: Stack, logs: Path) -> dict[str, Path]:
+    """One :mod:`importance_lab.hud.probe` per CPU this process may use."""
+    outs = {}
+    for cpu in sorted(os.sched_getaffinity(0)):
+        name, out = f"probe.cpu{cpu}", logs / f"probe{cpu}.json"
+        stack.start(name, [sys.executable, "-m", "importance_lab.hud.probe", "--cpu", str(cpu),
+                           "--out", str(out), "--min-ms", str(PROBE_MIN_MS)])  # fmt: skip
+        outs[name] = out
+    return outs
+
+
+def _stop_probes(stack: Stack, probes: dict[str, Path]) -> list[dict[str, Any]]:
+    results = []
+    for name, out in probes.items():
+        stack.stop(name)
+        if not out.exists():
+            raise RuntimeError(f"{name} wrote no result: {stack.log(name)[-2000:]}")
+        results.append(json.loads(out.read_text()))
+    return results
+
+
+def machine_stalls(rows: list[list[float | None]], probes: list[dict[str, Any]]) -> dict[str, Any]:
+    """The probes' stalls during the ticks, and which ticks over ``SLOW_MS`` overlap one
+    of at least ``PROBE_MIN_MS`` (rows as in :attr:`HudLatency.per_tick`)."""
+    if not rows:
+        return {"policy": "", "stalls": [], "slow": 0, "slow_in_stall": 0}
+    first = float(rows[0][0])  # type: ignore[arg-type]
+    last = max(float(r[4] if r[4] is not None else r[0]) for r in rows)  # type: ignore[arg-type]
+    stalls = sorted([float(a), float(d), float(p["cpu"])] for p in probes
+                    for a, d in p["stalls"] if a + d >= first and a <= last)  # fmt: skip
+    slow = in_stall = 0
+    for stamp, _, _, _, drawn, _ in rows:
+        s0 = float(stamp)  # type: ignore[arg-type]
+        end = float(drawn) if drawn is not None else float("inf")
+        if end - s0 <= SLOW_MS:
+            continue
+        slow += 1
+        in_stall += any(a < end and a + d > s0 for a, d, _ in stalls)
+    policies = sorted({str(p["policy"]) for p in probes})
+    return {
+        "policy": "/".join(policies),
+        "stalls": stalls,
+        "slow": slow,
+        "slow_in_stall": in_stall,
+    }
 
 
 def _cpu_s(pid: int) -> float:

@@ -3,12 +3,18 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 
-from importance_lab.hud.bench import HOPS, run_bench, tally
+from importance_lab.hud.bench import HOPS, machine_stalls, run_bench, tally
 
 pytestmark = [pytest.mark.timeout(120)]
 
@@ -45,4 +51,35 @@ def test_tally_counts_every_published_tick() -> None:
     assert t["lost"] == 1 and t["received"] == 3 and t["superseded"] == 1
     assert sorted(t["total"])[:3] == pytest.approx([10.0, 20.0, 30.0])
     assert t["total"][3] == float("inf")
-    assert t["hops"]["to_drawn"].n == 3 and t["hops"]["publish"].p50_ms == pytest.approx(0.5, abs=1e-3)
+    assert t["hops"]["to_drawn"].n == 3 and t["hops"]["publish"].p50_ms == pytest.approx(
+        0.5, abs=1e-3
+    )
+
+
+def test_machine_stalls_counts_slow_ticks_inside_a_stall() -> None:
+    t0 = 1_797_000_000_000.0
+    rows = [
+        [t0, 0, 0, 0, t0 + 5.0, 0],  # fast
+        [t0 + 100, 0, 0, 0, t0 + 100 + 80.0, 0],  # slow, during the stall on cpu 1
+        [t0 + 200, 0, 0, 0, t0 + 200 + 60.0, 0],  # slow, no stall
+        [t0 + 300, None, None, None, None, 0],  # lost: slow
+    ]
+    probes = [
+        {"cpu": 0, "policy": "fifo", "stalls": [[t0 - 5000, 30.0]]},  # before the ticks
+        {"cpu": 1, "policy": "fifo", "stalls": [[t0 + 120, 40.0]]},
+    ]
+    m = machine_stalls(rows, probes)  # type: ignore[arg-type]
+    assert m["policy"] == "fifo" and m["stalls"] == [[t0 + 120, 40.0, 1.0]]
+    assert m["slow"] == 3 and m["slow_in_stall"] == 1
+
+
+def test_probe_reports_its_wakeups(tmp_path: Path) -> None:
+    out = tmp_path / "probe.json"
+    proc = subprocess.Popen([sys.executable, "-m", "importance_lab.hud.probe", "--cpu",
+                             str(min(os.sched_getaffinity(0))), "--out", str(out)])  # fmt: skip
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=10) == 0
+    result = json.loads(out.read_text())
+    assert result["policy"] in ("fifo", "normal") and result["wakeups"] > 10
+    assert all(late > 5.0 for _, late in result["stalls"])
