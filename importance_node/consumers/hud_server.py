@@ -125,6 +125,16 @@ class HudServer:
         if self._loop.is_running():
             self._loop.call_soon_threadsafe(self._broadcast_stamped, message, key)
 
+    def every(self, period_s: float, callback: Callable[[], None]) -> None:
+        """Call ``callback`` every ``period_s`` in the server's loop thread, from now until
+        :meth:`close` (an exception is logged by asyncio and the next call still comes)."""
+
+        def tick() -> None:
+            self._loop.call_later(period_s, tick)
+            callback()
+
+        self._loop.call_soon_threadsafe(tick)
+
     def _broadcast(self, text: str) -> None:
         broadcast(self._clients, text)
 

@@ -3,8 +3,9 @@
 Wiring only: subscriptions to ``objects_topic``, ``ego_plan_topic`` and ``alert_topic``;
 each message becomes a JSON message (:mod:`importance_node.consumers.hud_frames`) pushed
 by :class:`importance_node.consumers.hud_server.HudServer` to every open page. A 50 ms
-steady-clock timer tells the pages when the estimator fell silent for ``stale_timeout``
-(the page also times out by itself), and ``/diagnostics`` says where the page is served.
+check in the server's loop thread tells the pages when the estimator fell silent for
+``stale_timeout`` (the page also times out by itself), and ``/diagnostics`` says where
+the page is served.
 """
 
 from __future__ import annotations
@@ -54,7 +55,9 @@ class HudNode(Node):
         self.create_subscription(Path, s.ego_plan_topic, self._on_plan, qos.OUTPUT)
         self.create_subscription(ImportanceAlert, s.alert_topic, self._on_alert, qos.ALERT)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos.OUTPUT)
-        self.create_timer(CHECK_PERIOD_S, self._housekeeping, clock=self._steady)
+        # In the server's loop, not the executor: an executor wake-up costs ~0.8 ms of Python
+        # (1.6 % CPU at 20 Hz, measured idle), and the tick's callback would wait behind it.
+        self._server.every(CHECK_PERIOD_S, self._housekeeping)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # The one line a user needs: where to point the browser.
         self.get_logger().info(f"HUD at {self._server.url} (objects from {s.objects_topic})")
@@ -125,8 +128,14 @@ class HudNode(Node):
                   "ticks": str(ticks), "objects_topic": self._settings.objects_topic}  # fmt: skip
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
+        if not self.context.ok():
+            return  # stopping: rclpy's signal handler shut the context down before us
         array.header.stamp = self.get_clock().now().to_msg()
-        self._pub_diag.publish(array)
+        try:
+            self._pub_diag.publish(array)
+        except Exception:
+            if self.context.ok():
+                raise  # else: the context went down between the check and the publish
 
     def _on_set_parameters(self, parameters: list[Any]) -> SetParametersResult:
         values = dict(self._values)
