@@ -8,8 +8,13 @@ Exit status 0 on success, 1 when a bag could not be read, 2 on bad parameters.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from importance_lab.evaluation.alerts import Stats
 
 DEFAULT_ESTIMATOR = (Path("config/estimator.yaml"), Path("config/calibration.yaml"))
 DEFAULT_ALERT = Path("config/alert.yaml")
@@ -26,7 +31,7 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from importance_lab.evaluation.alerts import format_table, scene_alerts, stats
+    from importance_lab.evaluation.alerts import format_table, scene_alerts, stats, total
     from importance_lab.evaluation.errors import BagReadError, MissingTopicError
     from importance_lab.evaluation.params import node_values, read_params
     from importance_lab.evaluation.replay import ReplaySettings
@@ -57,6 +62,23 @@ def run(args: argparse.Namespace) -> int:
         except (BagReadError, MissingTopicError) as err:
             failures.append(str(err))
             print(f"alerts: {err}", file=sys.stderr)
-    print(f"alert logic {alert}\nestimator params {[str(p) for p in params]}")
+    print(f"alert logic {alert}")
+    for path in [*params, *([alert_file] if alert_file else [])]:  # which calibration it was
+        print(f"params {path} sha256 {hashlib.sha256(path.read_bytes()).hexdigest()[:16]}")
     print(format_table(results))
+    if results:
+        print(summary(total(results), len(results)))
     return 1 if failures or not results else 0
+
+
+def summary(t: Stats, scenes: int) -> str:
+    """The total in words, with what each column counts."""
+    n, a, c, w = t.levels
+    return (
+        f"{t.alerted} of {t.objects} objects alerted over {scenes} scenes, "
+        f"{t.ticks} ticks ({t.seconds:.1f} s); {t.changes} level changes of objects (an "
+        f"object's raise from NONE counts as one); at most {t.max_changes} for one object in "
+        f"a scene, at most {t.max_rate:.2f} per object per second; {t.reversals} reversals "
+        f"(back to the level held before, within 1 s); the one published alert changed level "
+        f"{t.alert_changes} times, its ticks at NONE/ADVISORY/CAUTION/WARNING {n}/{a}/{c}/{w}"
+    )

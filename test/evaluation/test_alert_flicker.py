@@ -41,7 +41,15 @@ def test_alerts_command_prints_the_flicker_table(
     row = next(line.split() for line in out.splitlines() if line.startswith("scene_1_002"))
     ticks, levels = int(row[1]), [int(v) for v in row[-1].split("/")]
     assert ticks > 10 and sum(levels) == ticks
-    assert out.splitlines()[-1].split()[0] == "all"
+    lines = out.splitlines()
+    assert lines[-2].split()[0] == "all"
+    total = lines[-2].split()
+    # the summary repeats the total row's figures in words
+    assert lines[-1].startswith(f"{total[4]} of {total[3]} objects alerted over 1 scenes")
+    assert f"{total[5]} level changes" in lines[-1] and f"{total[8]} reversals" in lines[-1]
+    shas = [line for line in lines if line.startswith("params ") and " sha256 " in line]
+    assert [s.split()[1] for s in shas] == ["config/estimator.yaml", "config/calibration.yaml",
+                                            "config/alert.yaml"]  # fmt: skip
 
 
 def test_alerts_command_refuses_an_invalid_alert_file(
