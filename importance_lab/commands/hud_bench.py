@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     params = args.params_file or [p for p in DEFAULT_PARAMS if p.is_file()]
     bags = find_bags(args.bags)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    load_before = os.getloadavg()
     try:
         with tempfile.TemporaryDirectory(prefix="hud-bench-") as logs:
             result = run_bench(bags, params, args.ticks, args.rate, Path(logs), args.warmup)
@@ -51,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"hud-bench: failed: {type(err).__name__}: {err}", file=sys.stderr)
         return 1
     print(result.summary())
-    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    before, after = (" ".join(f"{v:.2f}" for v in la) for la in (load_before, os.getloadavg()))
+    print(f"load average (1/5/15 min) {before} before, {after} after, on {os.cpu_count()} cores")
     if args.output is not None:
         write_json(result, args.output)
         print(f"wrote {args.output}")
