@@ -32,7 +32,7 @@ BIN = Path(sys.executable).parent
 PORT = 6380  # inside the private namespace every port is free
 CLIENT_PORT = 10001  # the head's Ray Client server (ray[client]), for ray:// addresses
 # two tiny scenes (32 x 512 LiDAR, 1.5 s clips), as in test/scenes/test_scenes_generate.py
-# seed 6: under label version 2 its scenes hold an important object (seed 5's hold none,
+# seed 6: under label versions 2 and 3 its scenes hold an important object (seed 5's hold none,
 # and calibration needs one)
 SCENE_ARGS = [
     "--seed",
