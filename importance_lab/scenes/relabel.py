@@ -28,7 +28,8 @@ def relabel(folder: Path, panel: Panel) -> int:
 
     :raises FileNotFoundError: when a scene has no features file (generated before
         label version 2); nothing is rewritten then.
-    :raises ValueError: when a features file does not match its labels file.
+    :raises ValueError: when a features file does not match its labels file or is of an
+        older format (label version 2 sets: regenerate them); nothing is rewritten then.
     """
     records = read_index(folder / "index.csv")
     missing = [r.scene for r in records if not features_path(folder, r.scene).is_file()]

@@ -1,6 +1,6 @@
 """Footprint geometry of the ground truth: gaps and constant-velocity times to collision.
 
-Used by :mod:`.features` (label version 2; the panel itself is :mod:`.panel`). Boxes are
+Used by :mod:`.features` (label versions 2 and 3; the panel itself is :mod:`.panel`). Boxes are
 ``x, y, yaw, length, width`` footprints in the world frame.
 """
 
