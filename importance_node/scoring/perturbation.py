@@ -86,9 +86,15 @@ def object_variants(
     :returns: (M, V, K, 2) trajectories and (M, V) bool static flags.
     """
     speed = torch.linalg.vector_norm(vel, dim=1)
-    forecast = pos[:, None] + vel[:, None] * times[None, :, None]
-    if yaw_rate is not None:
-        forecast = arc(pos, vel, yaw_rate, times)
+    # speed_up_delta (0 in the paper) makes a stopped agent move along its heading
+    fast = cfg.speed_up_factor * vel + cfg.speed_up_delta * heading
+    if yaw_rate is None:
+        forecast = pos[:, None] + vel[:, None] * times[None, :, None]
+        sped_up = pos[:, None] + fast[:, None] * times[None, :, None]
+    else:  # both arcs in one call: half the tensor ops
+        n = pos.shape[0]
+        both = arc(pos.repeat(2, 1), torch.cat([vel, fast]), yaw_rate.repeat(2), times)
+        forecast, sped_up = both[:n], both[n:]
     k_stop = min(cfg.hard_stop_index, times.shape[0] - 1)
     normal = torch.stack([-heading[:, 1], heading[:, 0]], dim=1)
     trajs, static = [], []
@@ -100,12 +106,7 @@ def object_variants(
             trajs.append(forecast[:, k_stop : k_stop + 1].expand_as(forecast))
             static.append(torch.ones_like(speed, dtype=torch.bool))
         elif code == SPEED_UP:
-            # speed_up_delta (0 in the paper) makes a stopped agent move along its heading
-            fast = cfg.speed_up_factor * vel + cfg.speed_up_delta * heading
-            if yaw_rate is None:
-                trajs.append(pos[:, None] + fast[:, None] * times[None, :, None])
-            else:
-                trajs.append(arc(pos, fast, yaw_rate, times))
+            trajs.append(sped_up)
             static.append(speed * cfg.speed_up_factor + cfg.speed_up_delta < cfg.static_speed)
         else:
             side = 1.0 if code == LANE_LEFT else -1.0

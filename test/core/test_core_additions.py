@@ -11,6 +11,7 @@ import torch
 from importance_lab.evaluation.variants import (
     ADDITION_SWITCHES,
     PAPER,
+    TRIAL_SWITCHES,
     paper_config,
     variant_config,
 )
@@ -20,7 +21,13 @@ from importance_node.core.history import ObjectHistories
 from importance_node.core.types import Cause, ObjectClass
 from importance_node.estimator import ImportanceEstimator
 from importance_node.scoring.combine import along_queue
-from importance_node.scoring.interaction import footprint_gap
+from importance_node.scoring.interaction import (
+    directions,
+    footprint_gap,
+    footprint_index,
+    footprints,
+    maybe_close,
+)
 from importance_node.scoring.perturbation import arc
 
 IMPROVED = {
@@ -31,6 +38,7 @@ IMPROVED = {
     "interaction.enabled": True,
     "interaction.queue": True,
     "pedestrian.method": "counterfactual",
+    "interaction.attention_range": 25.0,
 }
 
 
@@ -190,3 +198,72 @@ def test_addition_rows_flip_exactly_their_key_and_paper_row_is_the_paper():
         assert {k for k in flat if flat[k] != changed[k]} == {key}, variant
         assert changed[key] == value
     assert paper_config(base) == EstimatorConfig() == variant_config(base, PAPER)
+
+
+def test_trial_rows_switch_on_exactly_their_key_and_paper_resets_tuned_settings():
+    shipped = EstimatorConfig().replace_flat(
+        {**IMPROVED, "planner.yield_to_crossing": False, "interaction.queue": False,
+         "interaction.weight": 1.0, "pedestrian.proximity_range": 10.0}
+    )  # fmt: skip
+    flat = shipped.to_flat()
+    for variant, (key, value) in TRIAL_SWITCHES.items():
+        changed = variant_config(shipped, variant).to_flat()
+        assert {k for k in flat if flat[k] != changed[k]} == {key}, variant
+        assert changed[key] == value
+    assert paper_config(shipped) == EstimatorConfig()
+
+
+def test_attention_fades_far_conflicts_but_leaves_near_ones():
+    # Two cars crossing the ego's path at the same time to conflict, one near, one far
+    # ahead; removal and perturbation score them alike, attention ranks the near one up.
+    near = Actor("near", 8.0, -3.0, yaw=math.pi / 2, velocity=(0.0, 1.0), n_points=0)
+    far = Actor("far", 40.0, 0.0, velocity=(0.0, 0.0), n_points=0)
+    tick = make_tick([near, far], ego_speed=10.0)
+    plain = EstimatorConfig().replace_flat(**{"perturbation.conflict_geometry": "footprint"})
+    base = ImportanceEstimator(plain).step(tick).scores
+    cfg = plain.replace_flat(**{"interaction.attention_range": 25.0})
+    faded = ImportanceEstimator(cfg).step(tick).scores
+    assert base[1].importance > 0.0  # the far car conflicts
+    factor = math.exp(-((faded[1].distance / 25.0) ** 2))
+    assert faded[1].importance == pytest.approx(base[1].importance * factor)
+    assert faded[0].importance == pytest.approx(
+        base[0].importance * math.exp(-((faded[0].distance / 25.0) ** 2))
+    )
+    assert faded[0].importance > faded[1].importance
+    off = ImportanceEstimator(plain.replace_flat(**{"interaction.attention_range": 0.0}))
+    assert [s.importance for s in off.step(tick).scores] == [s.importance for s in base]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_pruned_footprint_search_equals_the_full_pair_tensor(seed):
+    # Double pairs are computed only where a bound cannot rule contact out; the index
+    # must be the one of the full (M, Vo, Ve, K) gap tensor.
+    g = torch.Generator().manual_seed(seed)
+    n_obj, n_ov, n_ev, n_k = 40, 5, 5, 20
+    objs = torch.randn(n_obj, 1, 1, 2, generator=g, dtype=torch.float64) * 12.0
+    objs = objs + torch.cumsum(torch.randn(n_obj, n_ov, n_k, 2, generator=g,
+                                           dtype=torch.float64), dim=2)  # fmt: skip
+    egos = torch.cumsum(torch.rand(n_ev, n_k, 2, generator=g, dtype=torch.float64), dim=1)
+    boxes = torch.zeros(n_obj, 7, dtype=torch.float64)
+    boxes[:, :2] = objs[:, 0, 0]
+    boxes[:, 3], boxes[:, 4] = 4.6, 1.9
+    headings = torch.tensor([[1.0, 0.0]], dtype=torch.float64).expand(n_obj, -1)
+    static = torch.rand(n_obj, n_ov, generator=g) < 0.3
+    cfg = EstimatorConfig().replace_flat(**{"perturbation.moving_gap": 2.0})
+    fallback = torch.tensor([1.0, 0.0], dtype=torch.float64)
+    fp = footprints(objs, static, boxes, headings, egos, fallback, cfg, search=True)
+    # the search runs in float32 (interaction module): the full tensor too, for equality
+    objs, boxes, headings, egos = objs.float(), boxes.float(), headings.float(), egos.float()
+    fallback = fallback.float()
+    obj_dir = directions(objs, boxes[:, None, :2].expand(-1, n_ov, -1),
+                         headings[:, None].expand(-1, n_ov, -1))  # fmt: skip
+    ego_dir = directions(egos, torch.zeros_like(egos[:, 0]), fallback[None].expand(n_ev, -1))
+    half, e_half = 0.5 * boxes[:, 3:5], (2.45, 1.05)
+    full = footprint_gap(objs, obj_dir, half, egos, ego_dir, e_half)
+    expected = footprint_index(full, static, cfg)
+    assert fp.index is not None and torch.equal(fp.index, expected)
+    single = torch.cat([full[:, :, 0], full[:, 0, 1:]], dim=1)
+    assert torch.equal(fp.single, single)
+    assert (expected[:, 1:, 1:] < n_k).any()  # double pairs in contact are found
+    pruned = ~maybe_close(objs[:, 1:], egos[1:], half, e_half, 2.0)
+    assert pruned.any() and not pruned.all()  # and the bound skipped some objects
