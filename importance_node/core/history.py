@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -60,9 +61,10 @@ class ObjectHistories:
         if track is None or len(track) < 3:
             return None
         (t0, x0, y0), (_, xm, ym), (t1, x1, y1) = track[0], track[len(track) // 2], track[-1]
-        a, b = np.array([xm - x0, ym - y0]), np.array([x1 - xm, y1 - ym])
-        if min(np.hypot(*a), np.hypot(*b)) < min_travel:
+        # Python floats: this runs per object and tick, where numpy's overhead dominates.
+        ax, ay, bx, by = float(xm - x0), float(ym - y0), float(x1 - xm), float(y1 - ym)
+        if min(math.hypot(ax, ay), math.hypot(bx, by)) < min_travel:
             return None
-        turn = float(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b))
+        turn = math.atan2(ax * by - ay * bx, ax * bx + ay * by)
         span = 0.5 * (t1 - t0) * 1e-9
         return turn / span if span > 0.0 else None
