@@ -32,16 +32,18 @@ ABLATION_ROWS: dict[str, str] = {
     "no_ego_perturbations": "Ours w/o Ego vehicle Perturbations",
     "no_index_weighting": "Ours w/o Index based Weighting",
 }
-# additions beyond the paper (variants.ADDITION_SWITCHES): each row turns one of them off
+# additions beyond the paper (variants.ADDITION_SWITCHES): each row turns one of them off;
+# the with_* rows (variants.TRIAL_SWITCHES) turn on one the shipped configuration leaves off
 ADDITION_ROWS: dict[str, str] = {
     "paper": "Paper configuration (every addition off)",
     "no_footprint": "w/o footprint conflicts (centre distance)",
     "no_speed_up_delta": "w/o speed-up delta (stopped stays stopped)",
     "no_interaction": "w/o interaction score (ties at zero)",
-    "no_yield": "w/o yielding to crossing objects",
-    "no_queue": "w/o queue interaction",
-    "no_turn_forecast": "w/o turning forecasts (straight lines)",
     "pedestrian_proximity": "pedestrians by proximity only (paper)",
+    "no_attention": "w/o attention range (far conflicts count in full)",
+    "with_yield": "with yielding to crossing objects (off when shipped)",
+    "with_queue": "with queue interaction (off when shipped)",
+    "with_turn_forecast": "with turning forecasts on arcs (off when shipped)",
 }
 VARIANT_ROWS: dict[str, str] = {**ABLATION_ROWS, **ADDITION_ROWS}
 

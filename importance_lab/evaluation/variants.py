@@ -30,23 +30,39 @@ ADDITION_SWITCHES: dict[str, tuple[str, Any]] = {
     "no_footprint": ("perturbation.conflict_geometry", "centre"),
     "no_speed_up_delta": ("perturbation.speed_up_delta", 0.0),
     "no_interaction": ("interaction.enabled", False),
-    "no_yield": ("planner.yield_to_crossing", False),
-    "no_queue": ("interaction.queue", False),
-    "no_turn_forecast": ("perturbation.turn_forecast", False),
     "pedestrian_proximity": ("pedestrian.method", "proximity"),
+    "no_attention": ("interaction.attention_range", 0.0),
 }
+# trial row -> the one key it switches on: additions built but left off in the shipped
+# configuration (decided on development sets), so their row shows what they would do
+TRIAL_SWITCHES: dict[str, tuple[str, Any]] = {
+    "with_yield": ("planner.yield_to_crossing", True),
+    "with_queue": ("interaction.queue", True),
+    "with_turn_forecast": ("perturbation.turn_forecast", True),
+}
+# Settings of the paper's method that the improved configuration tunes: the paper row
+# puts them back at their defaults too (interaction.weight only acts with the addition).
+PAPER_SETTINGS = ("pedestrian.proximity_range", "interaction.weight")
 PAPER = "paper"
-if set(ABLATION_SWITCHES) != set(ABLATION_ROWS) or {*ADDITION_SWITCHES, PAPER} != set(
-    ADDITION_ROWS
-):
+if set(ABLATION_SWITCHES) != set(ABLATION_ROWS) or {
+    *ADDITION_SWITCHES,
+    *TRIAL_SWITCHES,
+    PAPER,
+} != set(ADDITION_ROWS):
     raise RuntimeError("every ablation row of tables.py needs a switch here")
 
-VARIANTS: tuple[str, ...] = (FULL, *ABLATION_SWITCHES, PAPER, *ADDITION_SWITCHES)
+VARIANTS: tuple[str, ...] = (
+    FULL, *ABLATION_SWITCHES, PAPER, *ADDITION_SWITCHES, *TRIAL_SWITCHES
+)  # fmt: skip
 
 
 def paper_config(base: EstimatorConfig) -> EstimatorConfig:
-    """``base`` with every addition beyond the paper back at the paper's value."""
-    return base.replace_flat(dict(ADDITION_SWITCHES.values()))
+    """``base`` with every addition beyond the paper back at the paper's value (those of
+    :data:`TRIAL_SWITCHES` and the settings of :data:`PAPER_SETTINGS` too)."""
+    defaults = EstimatorConfig().to_flat()
+    keys = [*PAPER_SETTINGS, *(key for key, _ in TRIAL_SWITCHES.values())]
+    settings = {key: defaults[key] for key in keys}
+    return base.replace_flat({**dict(ADDITION_SWITCHES.values()), **settings})
 
 
 def variant_config(base: EstimatorConfig, variant: str) -> EstimatorConfig:
@@ -58,5 +74,5 @@ def variant_config(base: EstimatorConfig, variant: str) -> EstimatorConfig:
         return base
     if variant == PAPER:
         return paper_config(base)
-    key, value = {**ABLATION_SWITCHES, **ADDITION_SWITCHES}[variant]
+    key, value = {**ABLATION_SWITCHES, **ADDITION_SWITCHES, **TRIAL_SWITCHES}[variant]
     return base.replace_flat({key: value})

@@ -30,7 +30,9 @@ one ablation row per switch):
   crosses its path ahead of it (junction foes), not only for points in its corridor;
 * ``perturbation.turn_forecast``: objects turning (yaw rate from their history) are
   forecast on a circle arc instead of a straight line;
-* ``interaction.queue``: importance passes along a queue in the ego's lane.
+* ``interaction.queue``: importance passes along a queue in the ego's lane;
+* ``interaction.attention_range > 0``: removal and perturbation scores fade with the
+  object's distance (``exp(-(d / attention_range)^2)``).
 """
 
 from __future__ import annotations
@@ -299,8 +301,11 @@ class PedestrianConfig:
 class InteractionConfig:
     """The interaction score (:mod:`importance_node.scoring.interaction`), off by default.
 
-    ``importance = max(counterfactual, weight * interaction) + tie_break * exp(-d /
-    tie_break_distance)``: the last term only orders objects the rest scores alike.
+    ``importance = max(counterfactual * attention, weight * interaction) + tie_break *
+    exp(-d / tie_break_distance)``: the last term only orders objects the rest scores
+    alike. ``attention = exp(-(d / attention_range)^2)`` (1 when ``attention_range`` is 0,
+    the paper): a conflict or a plan change caused by an object far away matters less to
+    a driver than the same one caused nearby (people watch a few objects around them).
     ``queue``: an object queued ahead in the ego's lane (centre within ``queue_lateral``
     of the path, heading along it) keeps at least ``queue_decay`` times the importance
     of the queued object behind it (the ego's leader passes its leader's braking on).
@@ -316,6 +321,10 @@ class InteractionConfig:
     tie_break_distance: float = param(
         30.0, "distance scale of the tie-break term", "m", 0.0, 1000.0, open_low=True
     )
+    attention_range: float = param(
+        0.0, "distance scale of the attention on removal and perturbation (0: off)", "m",
+        0.0, 1000.0,
+    )  # fmt: skip
     queue: bool = param(False, "importance passes along a queue ahead in the ego's lane")
     queue_decay: float = param(0.8, "share of importance kept per queued object", "", 0.0, 1.0)
     queue_lateral: float = param(
@@ -328,7 +337,7 @@ class InteractionConfig:
             raise ValueError("interaction.queue_decay must be in [0, 1]")
         for name in ("gap_scale", "time_scale", "tie_break_distance"):
             _positive("interaction", name, getattr(self, name))
-        for name in ("weight", "tie_break"):
+        for name in ("weight", "tie_break", "attention_range"):
             _non_negative("interaction", name, getattr(self, name))
         if self.weight > 1.0 or self.tie_break > 0.1:
             raise ValueError("interaction.weight must be <= 1 and tie_break <= 0.1")

@@ -65,14 +65,19 @@ def combine(
     """importance = max(normalised removal, normalised perturbation); pedestrians per
     ``pedestrian.method`` (proximity ``clip(1 - d / proximity_range, 0, 1)``).
 
-    With ``interaction.enabled`` the weighted interaction score joins the max and the
+    With ``interaction.attention_range`` that max fades with distance; with
+    ``interaction.enabled`` the weighted interaction score joins the max and the
     tie-break term is added (see :class:`~importance_node.core.config.InteractionConfig`).
     """
     steps = raw.plan.shape[0]
     p_raw = perturbation_raw(raw.conflict_index, steps, config.perturbation.index_weighting)
     removal, pert = normalize(raw.removal_raw, p_raw, config)
-    counterfactual = np.maximum(removal, pert)
     ic = config.interaction
+    attention = (
+        np.exp(-np.square(distance / ic.attention_range)) if ic.attention_range > 0 else 1.0
+    )
+    effect = np.maximum(removal, pert) * attention
+    counterfactual = effect
     inter = None
     if ic.enabled and raw.interaction_raw is not None:
         inter = ic.weight * np.nan_to_num(raw.interaction_raw, nan=0.0)
@@ -100,7 +105,7 @@ def combine(
             causes.append(Cause.PROXIMITY)
         elif queued[i]:
             causes.append(Cause.PROXIMITY)  # passed on along the queue ahead
-        elif inter is not None and inter[i] > max(removal[i], pert[i]):
+        elif inter is not None and inter[i] > effect[i]:
             causes.append(Cause.PROXIMITY)  # closeness in time and footprint
         elif removal[i] >= pert[i]:
             causes.append(Cause.REMOVAL)

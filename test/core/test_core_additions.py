@@ -191,7 +191,10 @@ def test_arc_forecast_and_history_yaw_rate():
 
 
 def test_addition_rows_flip_exactly_their_key_and_paper_row_is_the_paper():
-    base = EstimatorConfig().replace_flat(IMPROVED)
+    trial_keys = {key for key, _ in TRIAL_SWITCHES.values()}
+    base = EstimatorConfig().replace_flat(
+        {k: v for k, v in IMPROVED.items() if k not in trial_keys}
+    )
     flat = base.to_flat()
     for variant, (key, value) in ADDITION_SWITCHES.items():
         changed = variant_config(base, variant).to_flat()
@@ -203,7 +206,8 @@ def test_addition_rows_flip_exactly_their_key_and_paper_row_is_the_paper():
 def test_trial_rows_switch_on_exactly_their_key_and_paper_resets_tuned_settings():
     shipped = EstimatorConfig().replace_flat(
         {**IMPROVED, "planner.yield_to_crossing": False, "interaction.queue": False,
-         "interaction.weight": 1.0, "pedestrian.proximity_range": 10.0}
+         "perturbation.turn_forecast": False, "interaction.weight": 1.0,
+         "pedestrian.proximity_range": 10.0}
     )  # fmt: skip
     flat = shipped.to_flat()
     for variant, (key, value) in TRIAL_SWITCHES.items():
