@@ -31,6 +31,7 @@ Conventions (see also :mod:`importance_node.core.config`):
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -190,6 +191,7 @@ class ImportanceEstimator:
         ped_classes = {CLASS_BY_NAME[n] for n in cfg.pedestrian.classes}
         is_ped = np.array([clean.classes[i] in ped_classes for i in valid], dtype=bool)
         comb = combine(raw, distance, is_ped, cfg)
+        cols = _Columns.of(raw, comb, distance, cfg)
         scores: list[ObjectScore] = []
         explanations: dict[str, Explanation] = {}
         slot = {i: j for j, i in enumerate(valid)}
@@ -198,8 +200,8 @@ class ImportanceEstimator:
                 scores.append(_skipped_score(oid, clean, i))
                 continue
             j = slot[i]
-            scores.append(self._object_score(oid, clean.classes[i], j, raw, comb, distance[j]))
-            explanations[oid] = _explanation(raw, j)
+            scores.append(cols.score(oid, clean.classes[i], j, comb.causes[j], cfg.threshold))
+            explanations[oid] = cols.explanation(raw, j)
         return ImportanceResult(
             stamp_ns=int(tick.stamp_ns),
             scores=tuple(scores),
@@ -210,47 +212,73 @@ class ImportanceEstimator:
             diagnostics=tuple(clean.diagnostics),
         )
 
-    def _object_score(
-        self, oid: str, cls: ObjectClass, j: int, raw: RawScores, comb: Combined, dist: float
-    ) -> ObjectScore:
+
+class _Columns:
+    """The per-object results as Python lists, converted once per tick (a conversion per
+    object and field costs more than the whole combine stage)."""
+
+    def __init__(self, **columns: list[Any]) -> None:
+        self.c = columns
+
+    @staticmethod
+    def of(raw: RawScores, comb: Combined, distance: FloatArray, cfg: EstimatorConfig) -> _Columns:
         steps = raw.plan.shape[0]
-        index = int(raw.conflict_index[j])
-        hit = 0 <= index < steps
-        importance = float(comb.importance[j])
+        index = raw.conflict_index
+        hit = (index >= 0) & (index < steps)
+        dt = cfg.planner.dt
+        zeros = np.zeros(len(index))
+        return _Columns(
+            importance=comb.importance.tolist(),
+            removal=comb.removal.tolist(),
+            perturbation=comb.perturbation.tolist(),
+            removal_raw=np.asarray(raw.removal_raw, dtype=np.float64).tolist(),
+            perturbation_raw=comb.perturbation_raw.tolist(),
+            proximity=comb.proximity.tolist(),
+            index=np.where(hit, index, -1).tolist(),
+            ttc=np.where(hit, (index + 1) * dt, np.nan).tolist(),
+            distance=np.asarray(distance, dtype=np.float64).tolist(),
+            object_code=np.where(hit, raw.object_code, -1).tolist(),
+            ego_code=np.where(hit, raw.ego_code, -1).tolist(),
+            interaction=(zeros if comb.interaction is None else comb.interaction).tolist(),
+            interaction_raw=(
+                zeros if raw.interaction_raw is None else raw.interaction_raw
+            ).tolist(),
+            has_plan=(~np.isnan(raw.removal_raw)).tolist(),
+            hit=hit.tolist(),
+        )
+
+    def score(self, oid: str, cls: ObjectClass, j: int, cause: Cause, thr: float) -> ObjectScore:
+        c = self.c
+        importance = c["importance"][j]
+        o_code, e_code = c["object_code"][j], c["ego_code"][j]
         return ObjectScore(
             id=oid,
             object_class=cls,
             importance=importance,
-            important=importance >= self.config.threshold and importance > 0.0,
-            removal=float(comb.removal[j]),
-            perturbation=float(comb.perturbation[j]),
-            removal_raw=float(raw.removal_raw[j]),
-            perturbation_raw=float(comb.perturbation_raw[j]),
-            proximity=float(comb.proximity[j]),
-            cause=comb.causes[j],
-            conflict_index=index if hit else -1,
-            time_to_conflict=(index + 1) * self.config.planner.dt if hit else float("nan"),
-            distance=float(dist),
-            object_variant=OBJECT_CAUSES[int(raw.object_code[j])] if hit else Cause.NONE,
-            ego_variant=EGO_CAUSES[int(raw.ego_code[j])] if hit else Cause.NONE,
-            interaction=_interaction(comb.interaction, j, 0.0),
-            interaction_raw=_interaction(raw.interaction_raw, j, 0.0),
+            important=importance >= thr and importance > 0.0,
+            removal=c["removal"][j],
+            perturbation=c["perturbation"][j],
+            removal_raw=c["removal_raw"][j],
+            perturbation_raw=c["perturbation_raw"][j],
+            proximity=c["proximity"][j],
+            cause=cause,
+            conflict_index=c["index"][j],
+            time_to_conflict=c["ttc"][j],
+            distance=c["distance"][j],
+            object_variant=OBJECT_CAUSES[o_code] if o_code >= 0 else Cause.NONE,
+            ego_variant=EGO_CAUSES[e_code] if e_code >= 0 else Cause.NONE,
+            interaction=c["interaction"][j],
+            interaction_raw=c["interaction_raw"][j],
         )
 
-
-def _interaction(values: FloatArray | None, j: int, off: float) -> float:
-    return off if values is None else float(values[j])
-
-
-def _explanation(raw: RawScores, j: int) -> Explanation:
-    # The arrays hold NaN rows exactly where there is no removal row / no conflict.
-    has_plan = not np.isnan(raw.removal_raw[j])
-    hit = 0 <= raw.conflict_index[j] < raw.plan.shape[0]
-    return Explanation(
-        removal_plan=raw.removal_plans[j] if has_plan else None,
-        object_trajectory=raw.object_traj[j] if hit else None,
-        ego_trajectory=raw.ego_traj[j] if hit else None,
-    )
+    def explanation(self, raw: RawScores, j: int) -> Explanation:
+        # The arrays hold NaN rows exactly where there is no removal row / no conflict.
+        hit = self.c["hit"][j]
+        return Explanation(
+            removal_plan=raw.removal_plans[j] if self.c["has_plan"][j] else None,
+            object_trajectory=raw.object_traj[j] if hit else None,
+            ego_trajectory=raw.ego_traj[j] if hit else None,
+        )
 
 
 def _skipped_score(oid: str, clean: CleanTick, i: int) -> ObjectScore:
