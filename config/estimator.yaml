@@ -62,7 +62,7 @@
         path_step: 1.0  # [m] reference path resolution
         route_max_offset: 10.0  # [m] route farther away is ignored
         route_join_distance: 3.0  # [m]
-        # yield_to_crossing: false  # also stop for objects whose forecast crosses the path ahead (left to calibration_file)
+        yield_to_crossing: false  # also stop for objects whose forecast crosses the path ahead (beyond paper; off: it cost AP on the development sets)
         yield_margin: 1.0  # [m] stop this far before the crossing footprint
         yield_time: 1.0  # [s] yield when the object reaches the crossing this much after the ego, or earlier
       removal:
@@ -93,20 +93,21 @@
         static_gap: 0.3  # [m] footprint gap that is a conflict with a static object
         moving_gap: 0.5  # [m] footprint gap that is a conflict with a moving object
         # speed_up_delta: 0.0  # [m/s] added by the speed-up (0: paper, stopped stays stopped) (left to calibration_file)
-        # turn_forecast: false  # forecast turning objects on an arc (yaw rate from history) (left to calibration_file)
+        turn_forecast: false  # forecast turning objects on an arc (yaw rate from history) (beyond paper; off: no gain on the development sets)
         max_yaw_rate: 0.6  # [rad/s] clamp of that yaw rate
       pedestrian:
         # method: "proximity"  # proximity | counterfactual | max (left to calibration_file)
         classes: ["pedestrian", "cyclist"]  # classes scored like pedestrians
-        proximity_range: 20.0  # [m]
+        # proximity_range: 20.0  # [m] proximity score 1 - d / range reaches 0 here (left to calibration_file)
       interaction:
         # enabled: false  # continuous footprint/time closeness score in the max (beyond paper) (left to calibration_file)
-        weight: 0.5  # [-] its weight in the max
+        # weight: 0.5  # [-] its weight in the max (left to calibration_file)
         gap_scale: 2.0  # [m]
         time_scale: 3.0  # [s]
         tie_break: 0.001  # [-] weight of exp(-distance / tie_break_distance)
         tie_break_distance: 30.0  # [m]
-        # queue: false  # importance passes along a queue in the ego's lane (left to calibration_file)
+        # attention_range: 0.0  # [m] removal/perturbation x exp(-(d / range)^2); 0 = off (paper) (left to calibration_file)
+        queue: false  # importance passes along a queue in the ego's lane (beyond paper; off: it cost AP on the development sets)
         queue_decay: 0.8  # [-] share passed to the next queued object
         queue_lateral: 1.75  # [m] centre offset from the path that counts as in the lane
       # normalization:  (calibrated: left to calibration_file; defaults without one below)
