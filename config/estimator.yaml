@@ -106,7 +106,7 @@
         time_scale: 3.0  # [s]
         tie_break: 0.001  # [-] weight of exp(-distance / tie_break_distance)
         tie_break_distance: 30.0  # [m]
-        # attention_range: 0.0  # [m] removal/perturbation x exp(-(d / range)^2); 0 = off (paper) (left to calibration_file)
+        # attention_range: 0.0  # [m] perturbation score x exp(-(d / range)^2); 0 = off (paper) (left to calibration_file)
         queue: false  # importance passes along a queue in the ego's lane (beyond paper; off: it cost AP on the development sets)
         queue_decay: 0.8  # [-] share passed to the next queued object
         queue_lateral: 1.75  # [m] centre offset from the path that counts as in the lane

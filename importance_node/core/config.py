@@ -31,8 +31,8 @@ one ablation row per switch):
 * ``perturbation.turn_forecast``: objects turning (yaw rate from their history) are
   forecast on a circle arc instead of a straight line;
 * ``interaction.queue``: importance passes along a queue in the ego's lane;
-* ``interaction.attention_range > 0``: removal and perturbation scores fade with the
-  object's distance (``exp(-(d / attention_range)^2)``).
+* ``interaction.attention_range > 0``: the perturbation score fades with the object's
+  distance (``exp(-(d / attention_range)^2)``).
 """
 
 from __future__ import annotations
@@ -301,11 +301,12 @@ class PedestrianConfig:
 class InteractionConfig:
     """The interaction score (:mod:`importance_node.scoring.interaction`), off by default.
 
-    ``importance = max(counterfactual * attention, weight * interaction) + tie_break *
-    exp(-d / tie_break_distance)``: the last term only orders objects the rest scores
-    alike. ``attention = exp(-(d / attention_range)^2)`` (1 when ``attention_range`` is 0,
-    the paper): a conflict or a plan change caused by an object far away matters less to
-    a driver than the same one caused nearby (people watch a few objects around them).
+    ``importance = max(removal, perturbation * attention, weight * interaction) +
+    tie_break * exp(-d / tie_break_distance)``: the last term only orders objects the rest
+    scores alike. ``attention = exp(-(d / attention_range)^2)`` (1 when
+    ``attention_range`` is 0, the paper): a what-if conflict with an object far away
+    matters less to a driver than the same one nearby; the removal score needs no such
+    discount (a far object changes the plan only when it matters, e.g. the leader).
     ``queue``: an object queued ahead in the ego's lane (centre within ``queue_lateral``
     of the path, heading along it) keeps at least ``queue_decay`` times the importance
     of the queued object behind it (the ego's leader passes its leader's braking on).
@@ -322,7 +323,7 @@ class InteractionConfig:
         30.0, "distance scale of the tie-break term", "m", 0.0, 1000.0, open_low=True
     )
     attention_range: float = param(
-        0.0, "distance scale of the attention on removal and perturbation (0: off)", "m",
+        0.0, "distance scale of the attention on the perturbation score (0: off)", "m",
         0.0, 1000.0,
     )  # fmt: skip
     queue: bool = param(False, "importance passes along a queue ahead in the ego's lane")

@@ -65,7 +65,7 @@ def combine(
     """importance = max(normalised removal, normalised perturbation); pedestrians per
     ``pedestrian.method`` (proximity ``clip(1 - d / proximity_range, 0, 1)``).
 
-    With ``interaction.attention_range`` that max fades with distance; with
+    With ``interaction.attention_range`` the perturbation score fades with distance; with
     ``interaction.enabled`` the weighted interaction score joins the max and the
     tie-break term is added (see :class:`~importance_node.core.config.InteractionConfig`).
     """
@@ -76,7 +76,9 @@ def combine(
     attention = (
         np.exp(-np.square(distance / ic.attention_range)) if ic.attention_range > 0 else 1.0
     )
-    effect = np.maximum(removal, pert) * attention
+    # The plan change of a removal needs no discount: a far object changes the plan only
+    # when it matters (e.g. the leader); a conflict in a what-if far away is less pressing.
+    effect = np.maximum(removal, pert * attention)
     counterfactual = effect
     inter = None
     if ic.enabled and raw.interaction_raw is not None:
