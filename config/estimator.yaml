@@ -62,7 +62,7 @@
         path_step: 1.0  # [m] reference path resolution
         route_max_offset: 10.0  # [m] route farther away is ignored
         route_join_distance: 3.0  # [m]
-        yield_to_crossing: false  # also stop for objects whose forecast crosses the path ahead (beyond paper; off: it cost AP on the development sets)
+        # yield_to_crossing: false  # also stop for objects whose forecast crosses the path ahead (beyond paper) (left to calibration_file)
         yield_margin: 1.0  # [m] stop this far before the crossing footprint
         yield_time: 1.0  # [s] yield when the object reaches the crossing this much after the ego, or earlier
       removal:

@@ -1,14 +1,15 @@
 # The estimator with the additions beyond the paper that the development sets kept
 # (importance_node.core.config module docstring; docs/evaluation.md). Load after
 # config/estimator.yaml and before config/calibration.yaml. Each key has an ablation row in
-# importance_lab/evaluation/variants.py; yielding to crossing objects and the queue are
-# built but left off (they cost AP on the development sets: rows with_yield, with_queue),
-# and so are turning forecasts (no gain there: row with_turn_forecast).
+# importance_lab/evaluation/variants.py. The queue is built but left off (it cost AP on the
+# label-version-2 development sets and gained < 0.01 on the version-3 ones: row
+# with_queue), and so are turning forecasts (no gain on either: row with_turn_forecast).
+# Yielding to crossing objects, off on version 2, is on: +0.022 AP on version 3.
 /**:
   ros__parameters:
     estimator:
       planner:
-        yield_to_crossing: false
+        yield_to_crossing: true
       perturbation:
         conflict_geometry: "footprint"
         speed_up_delta: 1.5

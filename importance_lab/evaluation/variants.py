@@ -32,11 +32,11 @@ ADDITION_SWITCHES: dict[str, tuple[str, Any]] = {
     "no_interaction": ("interaction.enabled", False),
     "pedestrian_proximity": ("pedestrian.method", "proximity"),
     "no_attention": ("interaction.attention_range", 0.0),
+    "no_yield": ("planner.yield_to_crossing", False),
 }
 # trial row -> the one key it switches on: additions built but left off in the shipped
 # configuration (decided on development sets), so their row shows what they would do
 TRIAL_SWITCHES: dict[str, tuple[str, Any]] = {
-    "with_yield": ("planner.yield_to_crossing", True),
     "with_queue": ("interaction.queue", True),
     "with_turn_forecast": ("perturbation.turn_forecast", True),
 }

@@ -205,9 +205,8 @@ def test_addition_rows_flip_exactly_their_key_and_paper_row_is_the_paper():
 
 def test_trial_rows_switch_on_exactly_their_key_and_paper_resets_tuned_settings():
     shipped = EstimatorConfig().replace_flat(
-        {**IMPROVED, "planner.yield_to_crossing": False, "interaction.queue": False,
-         "perturbation.turn_forecast": False, "interaction.weight": 1.0,
-         "pedestrian.proximity_range": 10.0}
+        {**IMPROVED, "interaction.queue": False, "perturbation.turn_forecast": False,
+         "interaction.weight": 1.0, "pedestrian.proximity_range": 10.0}
     )  # fmt: skip
     flat = shipped.to_flat()
     for variant, (key, value) in TRIAL_SWITCHES.items():
