@@ -24,6 +24,9 @@ the `important` flag at the shipped calibrated threshold (what an alert or HUD c
 gets). "before" is the configuration shipped at 5f02844; "after" is what the node runs by
 default now. "goal met": ours (live) beats Inverse Distance by at least 0.10 AP on all
 objects, vehicles and pedestrians, and the flag has recall >= 0.8 with precision >= 0.6.
+The held-out sets were evaluated once before the last estimator decision (yielding, then
+re-decided on development sets only): [docs/evaluation.md](docs/evaluation.md), and that
+first run is [docs/results_first_run.md](docs/results_first_run.md).
 """
 
 
@@ -36,7 +39,9 @@ def main(argv: list[str]) -> int:
     provenance = (out / "provenance.md").read_text().strip()
     blocks = _blocks((out / "results.md").read_text())
     main_table, goal = blocks[0], blocks[1]
-    doc = ["# Held-out results", "", INTRO.replace("docs/evaluation.md", "evaluation.md"),
+    intro = INTRO.replace("docs/evaluation.md", "evaluation.md")
+    intro = intro.replace("docs/results_first_run.md", "results_first_run.md")
+    doc = ["# Held-out results", "", intro,
            provenance, "", *(b + "\n" for b in blocks)]  # fmt: skip
     (ROOT / "docs" / "results.md").write_text("\n".join(doc).rstrip() + "\n")
     readme_path = ROOT / "README.md"
