@@ -11,7 +11,13 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", type=Path, help="rosbag2 folder (MCAP or sqlite3)")
     parser.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
     parser.add_argument("--clock", action="store_true", help="publish /clock from bag time")
-    parser.add_argument("--clock-hz", type=float, default=100.0, help="/clock rate [Hz]")
+    parser.add_argument(
+        "--clock-hz",
+        type=float,
+        default=40.0,
+        help="/clock rate [Hz of wall time, any --rate] (default 40, as ros2 bag play); "
+        "a /clock also precedes each message newer than the last one",
+    )
     parser.add_argument("--topics", nargs="+", default=None, help="only these topics")
     parser.add_argument(
         "--wait-for-subscribers",

@@ -45,6 +45,7 @@ from importance_node.package_files import use_dds_profile
 
 NODE_ARGS = ("-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.5")
 STAGES = ("decode", "wait", "adapters", "estimator", "outputs", "publish")
+GC_KEYS = ("gc_collections", "gc_pause_ms_total", "gc_pause_ms_max", "gc_frozen_objects")
 
 
 def parse_summary(text: str | None) -> dict[str, float] | None:
@@ -83,6 +84,8 @@ def _node_view(probe: Probe) -> dict[str, Any]:
     return {
         "stages_ms": stages,
         "tick_latency_ms": parse_summary(tick.get("tick_latency_ms")),
+        "tick_cpu_ms": parse_summary(tick.get("tick_cpu_ms")),
+        "gc": {k: tick.get(k) for k in GC_KEYS},
         "node": {
             k: lidar.get(k)
             for k in (
@@ -108,6 +111,39 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def pin_threads(pid: int, cpu: int) -> None:
+    """Pin every thread of ``pid`` to ``cpu`` (a thread started before the process was
+    pinned keeps its own affinity)."""
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            os.sched_setaffinity(int(task.name), {cpu})
+        except OSError:  # the thread ended meanwhile
+            continue
+
+
+def thread_cpu_seconds(pid: int) -> dict[str, float]:
+    """CPU time [s] of a process' threads so far, by role: ``executor`` (the main thread),
+    ``tick`` (the thread the node names so), ``dds`` (Fast DDS' ``dds.*`` threads) and
+    ``other`` (Linux /proc)."""
+    out = dict.fromkeys(("executor", "tick", "dds", "other"), 0.0)
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            comm = (task / "comm").read_text().strip()
+            fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended meanwhile
+            continue
+        role = "executor" if task.name == str(pid) else "tick" if comm == "tick" else (
+            "dds" if comm.startswith("dds.") else "other")  # fmt: skip
+        out[role] += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return out
+
+
+def _per_sweep_ms(
+    before: dict[str, float], after: dict[str, float], sweeps: int
+) -> dict[str, float]:
+    return {k: round(1e3 * (after[k] - before[k]) / max(sweeps, 1), 1) for k in after}
+
+
 def _wait_settled(probe: Probe, timeout: float) -> None:
     """Until every sweep seen has a result (or ``timeout``), then two diagnostics periods."""
     end = time.monotonic() + timeout
@@ -131,11 +167,14 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
             os.sched_setaffinity(node.pid, {cpu})
         session.wait(lambda: probe.publishers("/diagnostics") > 0 and probe.subscribers(
             LIDAR_TOPIC) > 1, READY_TIMEOUT_S, "waiting for the node")  # fmt: skip
+        if cpu is not None:
+            pin_threads(node.pid, cpu)
         load = os.getloadavg()
-        cpu_before = cpu_seconds(node.pid)
+        cpu_before, threads_before = cpu_seconds(node.pid), thread_cpu_seconds(node.pid)
         session.play(play_command(bag, rate, clock=True, delay=1.0))
         _wait_settled(probe, 10.0)
         cpu_used = cpu_seconds(node.pid) - cpu_before
+        threads_after = thread_cpu_seconds(node.pid)
         view = _node_view(probe)
         code = session.stop("node")
     finally:
@@ -155,6 +194,7 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
         # The node's CPU time while playing (all its threads, DDS included), per sweep: what
         # one core must give it, whatever else runs on the machine.
         "node_cpu_ms_per_sweep": round(1e3 * cpu_used / max(sweeps, 1), 1),
+        "node_cpu_ms_per_sweep_by_thread": _per_sweep_ms(threads_before, threads_after, sweeps),
         **view,
         "node_exit_code": code,
         "loadavg_at_start": [round(x, 2) for x in load],

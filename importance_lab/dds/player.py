@@ -5,9 +5,12 @@ read with rosbags (MCAP or sqlite3, raw CDR) and each message is published as th
 serialized bytes it was recorded as, through an rclpy publisher of the message's type, at
 ``bag time / rate``. QoS per topic follows rosbag2's rule: the recorded offer when all
 offers agree (TRANSIENT_LOCAL for latched topics such as the route), else RELIABLE,
-VOLATILE, KEEP_LAST 10. With ``clock`` set, ``/clock`` is published at ``clock_hz`` and
-right before every message, carrying that message's bag time (the bag's own ``/clock``
-topic is then left out).
+VOLATILE, KEEP_LAST 10. With ``clock`` set, ``/clock`` carries the bag time: ``clock_hz``
+times per second of wall time (as ``ros2 bag play --clock``, whatever the rate), and right
+before a message whose stamp is newer than the last ``/clock``, so a node never receives a
+message from its future (the bag's own ``/clock`` topic is then left out). Messages of one
+simulator step share one ``/clock``: each ``/clock`` costs a subscribing rclpy node a pass
+of its executor (about 0.4 ms), which at rate 2 and one per message was 6 ms per sweep.
 """
 
 from __future__ import annotations
@@ -69,7 +72,7 @@ def subscriber_state(node: Node, publishers: Iterable[Any]) -> SubscriberState:
 class PlayOptions:
     """:param rate: playback speed factor (2 = twice as fast).
     :param clock: publish ``/clock`` from the bag time.
-    :param clock_hz: [Hz] periodic ``/clock`` rate.
+    :param clock_hz: [Hz of wall time] periodic ``/clock`` rate.
     :param topics: topics to play; None = all.
     :param wait_for_subscribers: [s] wait at most this long until every played topic that
         some node in the graph subscribes to is matched by our publisher (topics nobody
@@ -80,7 +83,7 @@ class PlayOptions:
 
     rate: float = 1.0
     clock: bool = False
-    clock_hz: float = 100.0
+    clock_hz: float = 40.0
     topics: Sequence[str] | None = None
     wait_for_subscribers: float = 0.0
     start_delay: float = 0.0
@@ -183,19 +186,23 @@ class BagPlayer:
 
     def _run(self, messages: Iterable[Any], publishers: dict[int, Any], clock: Any) -> None:
         rate = self.options.rate
-        clock_step = int(1e9 / self.options.clock_hz)
+        clock_step = max(int(1e9 * rate / self.options.clock_hz), 1)  # [ns of bag time]
         start_wall: float | None = None
         start_bag = next_clock = 0
+        last_clock: int | None = None
         for conn, stamp, raw in messages:
             if start_wall is None:
                 start_wall, start_bag, next_clock = time.monotonic(), stamp, stamp
             while clock is not None and next_clock < stamp:
-                self._sleep_until(start_wall + (next_clock - start_bag) / 1e9 / rate)
-                _publish_clock(clock, next_clock)
+                if last_clock is None or next_clock > last_clock:
+                    self._sleep_until(start_wall + (next_clock - start_bag) / 1e9 / rate)
+                    _publish_clock(clock, next_clock)
+                    last_clock = next_clock
                 next_clock += clock_step
             self._sleep_until(start_wall + (stamp - start_bag) / 1e9 / rate)
-            if clock is not None:
+            if clock is not None and (last_clock is None or stamp > last_clock):
                 _publish_clock(clock, stamp)
+                last_clock = stamp
             publishers[conn.id].publish(bytes(raw))
             self.published += 1
 

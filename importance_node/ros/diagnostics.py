@@ -52,6 +52,7 @@ class TickStats:
     stages_ms: dict[str, collections.deque[float]] = field(
         default_factory=lambda: {s: _window() for s in STAGES}
     )
+    cpu_ms: collections.deque[float] = field(default_factory=_window)  # tick thread CPU
     notes: str = ""
     stale: str = ""
 
@@ -120,7 +121,9 @@ def lidar_values(
     }
 
 
-def tick_status(stats: TickStats, tally: Tally, prefix: str) -> DiagnosticStatus:
+def tick_status(
+    stats: TickStats, tally: Tally, prefix: str, extra: dict[str, str] | None = None
+) -> DiagnosticStatus:
     level = OK if stats.ok and not stats.stale else ERROR
     message = "publishing" if stats.ok else f"not publishing: {stats.last_problem}"
     if stats.stale:
@@ -133,8 +136,12 @@ def tick_status(stats: TickStats, tally: Tally, prefix: str) -> DiagnosticStatus
         "stamp_to_publish_ms": summary(stats.stamp_to_publish_ms),
         "estimator_ms": summary(stats.stages_ms["estimator"]),
         **{f"stage_ms.{name}": summary(values) for name, values in stats.stages_ms.items()},
+        # CPU of the tick thread from taking the sweep to publishing (the stages above are
+        # wall time: they include waiting for the CPU and the GIL).
+        "tick_cpu_ms": summary(stats.cpu_ms),
         "last_notes": stats.notes,
         "last_reset": tally.last_reset,
+        **(extra or {}),
     }
     return _status(f"{prefix}: tick", level, message, values)
 

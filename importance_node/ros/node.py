@@ -35,7 +35,6 @@ from rclpy.clock import Clock, JumpThreshold, TimeJump
 from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
@@ -44,6 +43,7 @@ from importance_node.core.types import InvalidInputError
 from importance_node.estimator import ImportanceEstimator
 from importance_node.parameters import ESTIMATOR_PREFIX, estimator_config, node_settings
 from importance_node.ros import qos
+from importance_node.ros.cdr import MalformedMessageError, decoder_for
 from importance_node.ros.diagnostics import (
     LidarStats,
     TickStats,
@@ -54,6 +54,7 @@ from importance_node.ros.diagnostics import (
 )
 from importance_node.ros.parameters import declare_all
 from importance_node.ros.raw import RawMessage, decoded
+from importance_node.ros.runtime import GcWatch, name_thread, settle_heap
 from importance_node.ros.warmup import warmed_up
 from msg_adapters.detections import get_adapter
 from msg_adapters.importance import (
@@ -101,6 +102,8 @@ class EstimatorNode(Node):
                           on_clock_change=False),
             post_callback=self._on_clock_jump,
         )  # fmt: skip
+        # Everything built so far lives as long as the node: out of the collector's way.
+        self._gc = GcWatch(frozen=settle_heap()).install()
         self._thread = threading.Thread(target=self._tick_loop, name="tick", daemon=True)
         self._thread.start()
         self.get_logger().info(
@@ -111,10 +114,17 @@ class EstimatorNode(Node):
     def _create_io(self) -> None:
         s = self._settings
         objects_type = get_adapter(s.detections_type).message_class()
-        # The cloud arrives serialised so that its deserialisation is measured.
+        # Every input arrives serialised and is decoded by rosbags' CDR decoders (cdr.py),
+        # the cloud at once (so its deserialisation is measured), odometry and objects only
+        # once a sweep is paired with them (raw.py).
+        self._decoders = {}
+        kinds = []
+        for name, cls in (("lidar", PointCloud2), ("odometry", Odometry),
+                          ("objects", objects_type)):  # fmt: skip
+            self._decoders[name], kind = decoder_for(cls)
+            kinds.append(f"{name} {kind}")
+        self.get_logger().info(f"decoders: {', '.join(kinds)}")
         self.create_subscription(PointCloud2, s.lidar_topic, self._on_lidar, qos.SENSOR, raw=True)
-        # Odometry and objects stay serialised until a sweep is paired with them (raw.py).
-        self._types = {"odometry": Odometry, "objects": objects_type}
         self.create_subscription(Odometry, s.odometry_topic, self._on_odometry, qos.SENSOR_DEEP,
                                  raw=True)  # fmt: skip
         self.create_subscription(objects_type, s.objects_topic, self._on_objects,
@@ -136,6 +146,7 @@ class EstimatorNode(Node):
             self._stopping = True
             self._lock.notify_all()
         self._thread.join(timeout=STOP_TIMEOUT_S)
+        self._gc.remove()
         super().destroy_node()
 
     # -- events of the assembler (called with the lock held) -----------------------------
@@ -159,9 +170,9 @@ class EstimatorNode(Node):
     def _on_lidar(self, raw: bytes) -> None:
         started, reason = time.perf_counter(), ""
         try:
-            msg = deserialize_message(raw, PointCloud2)
-        except Exception as err:  # malformed CDR: counted, never raised into the executor
-            msg, reason = None, f"cannot deserialise: {type(err).__name__}: {err}"
+            msg = self._decoders["lidar"](raw)
+        except MalformedMessageError as err:  # counted, never raised into the executor
+            msg, reason = None, f"cannot deserialise: {err}"
         decode_ms = (time.perf_counter() - started) * 1e3
         ros_now = self.get_clock().now().nanoseconds
         with self._lock:
@@ -178,7 +189,7 @@ class EstimatorNode(Node):
 
     def _on_stamped(self, name: str, raw: bytes) -> None:
         try:
-            msg = RawMessage(raw, self._types[name])
+            msg = RawMessage(raw, self._decoders[name])
         except ValueError as err:
             with self._lock:
                 self._stats[name].arrived(self._now_s(), None)
@@ -219,6 +230,7 @@ class EstimatorNode(Node):
         return None
 
     def _tick_loop(self) -> None:
+        name_thread("tick")
         while True:
             with self._lock:
                 job = self._next()
@@ -246,6 +258,7 @@ class EstimatorNode(Node):
 
     def _tick(self, synced: Synced, settings: Any) -> None:
         stages = {"decode": synced.sweep.decode_ms}
+        cpu_start = time.thread_time()
         clock = time.perf_counter()
         stages["wait"] = (self._now_s() - synced.sweep.arrival_s) * 1e3
         try:
@@ -281,6 +294,7 @@ class EstimatorNode(Node):
         for publisher, msg in outputs:
             publisher.publish(msg)
         stages["publish"] = (time.perf_counter() - clock) * 1e3
+        cpu_ms = (time.thread_time() - cpu_start) * 1e3
         now_ros = self.get_clock().now().nanoseconds
         with self._lock:
             self._markers_shown = self._markers_shown or markers
@@ -293,6 +307,7 @@ class EstimatorNode(Node):
             t.stamp_to_publish_ms.append((now_ros - synced.sweep.stamp_ns) / 1e6)
             for name, value in stages.items():
                 t.stages_ms[name].append(value)
+            t.cpu_ms.append(cpu_ms)
             t.notes = "; ".join((*prepared.notes, *result.diagnostics))[:500]
 
     def _fail(self, synced: Synced, reason: str) -> None:
@@ -357,7 +372,9 @@ class EstimatorNode(Node):
                 input_status(s, now, stale_s, prefix, extra.get(name))
                 for name, s in self._stats.items()
             ]
-            statuses.append(tick_status(self._ticks, self._assembler.tally, prefix))
+            statuses.append(
+                tick_status(self._ticks, self._assembler.tally, prefix, self._gc.values())
+            )
             self._last_diagnostics = now
         array = diagnostic_array(statuses)
         array.header.stamp = self.get_clock().now().to_msg()
