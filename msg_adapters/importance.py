@@ -59,6 +59,31 @@ def message_time_to_conflict(score: ObjectScore) -> float:
     return value
 
 
+# One published object: id, class, pose (x, y, z, qx, qy, qz, qw), size (x, y, z),
+# importance, important, removal, perturbation, cause, time_to_conflict.
+Row = tuple[str, int, tuple[float, ...], tuple[float, ...], float, bool, float, float, int,
+            float]  # fmt: skip
+NO_POSE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # message defaults (identity orientation)
+NO_SIZE = (0.0, 0.0, 0.0)
+
+
+def importance_rows(result: ImportanceResult, objects: Objects) -> Iterator[Row]:
+    """The fields of every published ``ObjectImportance``, in ``result.scores`` order."""
+    boxes = dict(zip(objects.ids, objects.boxes, strict=True))
+    for score in result.scores:
+        box = boxes.get(score.id)
+        pose: tuple[float, ...] = NO_POSE
+        size: tuple[float, ...] = NO_SIZE
+        if box is not None:
+            pose = (*map(float, box[:3]), *quaternion_from_yaw(float(box[6])))
+            size = tuple(map(float, box[3:6]))
+        yield (
+            score.id, int(score.object_class), pose, size, float(score.importance),
+            bool(score.important), float(score.removal), float(score.perturbation),
+            int(score.cause), message_time_to_conflict(score),
+        )  # fmt: skip
+
+
 def object_importance_array_from_result(
     result: ImportanceResult, objects: Objects, frame_id: str
 ) -> ObjectImportanceArray:
@@ -67,22 +92,16 @@ def object_importance_array_from_result(
     msg.header.frame_id = frame_id
     msg.header.stamp = stamp_from_ns(result.stamp_ns)
     msg.threshold = float(result.threshold)
-    boxes = dict(zip(objects.ids, objects.boxes, strict=True))
-    for score in result.scores:
-        item = ObjectImportance(id=score.id, object_class=int(score.object_class))
-        box = boxes.get(score.id)
-        if box is not None:
-            item.pose.position.x, item.pose.position.y, item.pose.position.z = map(float, box[:3])
-            q = quaternion_from_yaw(float(box[6]))
-            o = item.pose.orientation
-            o.x, o.y, o.z, o.w = q
-            item.size.x, item.size.y, item.size.z = map(float, box[3:6])
-        item.importance = float(score.importance)
-        item.important = bool(score.important)
-        item.removal_score = float(score.removal)
-        item.perturbation_score = float(score.perturbation)
-        item.cause = int(score.cause)
-        item.time_to_conflict = message_time_to_conflict(score)
+    for ident, cls, pose, size, imp, important, removal, pert, cause, ttc in importance_rows(
+        result, objects
+    ):
+        item = ObjectImportance(id=ident, object_class=cls)
+        p, o = item.pose.position, item.pose.orientation
+        p.x, p.y, p.z, o.x, o.y, o.z, o.w = pose
+        item.size.x, item.size.y, item.size.z = size
+        item.importance, item.important = imp, important
+        item.removal_score, item.perturbation_score = removal, pert
+        item.cause, item.time_to_conflict = cause, ttc
         msg.objects.append(item)
     return msg
 

@@ -63,11 +63,12 @@ def run_node(
     rclpy.init(args=argv)
     node = None
     try:
-        node = make_node()
         # A node that needs more than short callbacks runs that work in a thread of its own
         # (the estimator's tick, see node.py): the MultiThreadedExecutor's main loop busy-waits
-        # re-submitting queued callbacks while they wait for the GIL.
+        # re-submitting queued callbacks while they wait for the GIL. Made before the node:
+        # an executor built after a stop signal shut the context down fails half-built.
         executor = SingleThreadedExecutor()
+        node = make_node()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -52,6 +52,7 @@ from importance_node.ros.diagnostics import (
     lidar_values,
     tick_status,
 )
+from importance_node.ros.graph import PeerCheck, drop_event_handlers
 from importance_node.ros.parameters import declare_all
 from importance_node.ros.raw import RawMessage, decoded
 from importance_node.ros.runtime import GcWatch, name_thread, settle_heap
@@ -61,10 +62,11 @@ from msg_adapters.importance import (
     clear_markers,
     ego_plan_path,
     marker_array_from_result,
-    object_importance_array_from_result,
 )
+from msg_adapters.importance_cdr import object_importance_array_cdr
 
 HOUSEKEEPING_PERIOD_S = 0.05
+PEER_CHECK_PERIOD_S = 2.0  # type and QoS mismatches with peers, from the graph (graph.py)
 IDLE_WAIT_S = 0.05  # the tick thread re-checks at least this often (max_wait deadlines)
 STOP_TIMEOUT_S = 2.0
 
@@ -95,15 +97,22 @@ class EstimatorNode(Node):
         self._last_sweep_ros_ns: int | None = None
         self._last_diagnostics = 0.0
         self._stopping = False
+        # Everything built so far lives as long as the node: out of the collector's way
+        # (before the node shows in the graph: a stop signal may follow at once).
+        self._gc = GcWatch(frozen=settle_heap()).install()
         self._create_io()
+        # rclpy's per-entity event handlers cost every executor pass; the graph is checked
+        # for the same mismatches every PEER_CHECK_PERIOD_S instead.
+        drop_event_handlers(self)
+        self._peers = PeerCheck(self)
+        self._peer_problems: list[str] = []
+        self._last_peer_check = -PEER_CHECK_PERIOD_S
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._jump_handle = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
                           on_clock_change=False),
             post_callback=self._on_clock_jump,
         )  # fmt: skip
-        # Everything built so far lives as long as the node: out of the collector's way.
-        self._gc = GcWatch(frozen=settle_heap()).install()
         self._thread = threading.Thread(target=self._tick_loop, name="tick", daemon=True)
         self._thread.start()
         self.get_logger().info(
@@ -280,8 +289,11 @@ class EstimatorNode(Node):
             return
         clock = time.perf_counter()
         frame, objects = prepared.ego_frame, prepared.tick.objects
-        outputs = [(self._pub_objects, object_importance_array_from_result(result, objects,
-                                                                            frame))]  # fmt: skip
+        # The result goes out as CDR bytes packed directly (importance_cdr.py): building the
+        # rclpy message first cost about four times as much.
+        outputs: list[tuple[Any, Any]] = [
+            (self._pub_objects, object_importance_array_cdr(result, objects, frame))
+        ]
         # Markers and the plan are for viewers: built only while someone listens (a marker
         # array of 64 objects costs about as much as the estimator).
         markers = settings.publish_markers and self._pub_markers.get_subscription_count() > 0
@@ -346,6 +358,11 @@ class EstimatorNode(Node):
 
     def _housekeeping(self) -> None:
         now = self._now_s()
+        if now - self._last_peer_check >= PEER_CHECK_PERIOD_S:
+            self._last_peer_check = now
+            problems = self._peers.check()
+            with self._lock:
+                self._peer_problems = problems
         with self._lock:
             stale = self._lidar_stale(now)
             newly_stale = bool(stale) and not self._ticks.stale
@@ -372,9 +389,9 @@ class EstimatorNode(Node):
                 input_status(s, now, stale_s, prefix, extra.get(name))
                 for name, s in self._stats.items()
             ]
-            statuses.append(
-                tick_status(self._ticks, self._assembler.tally, prefix, self._gc.values())
-            )
+            peers = {"peer_mismatches": "; ".join(self._peer_problems) or "none"}
+            statuses.append(tick_status(self._ticks, self._assembler.tally, prefix,
+                                        {**self._gc.values(), **peers}))  # fmt: skip
             self._last_diagnostics = now
         array = diagnostic_array(statuses)
         array.header.stamp = self.get_clock().now().to_msg()
