@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -67,7 +68,7 @@ def test_packed_bytes_equal_rclpy_serialisation(n: int) -> None:
     # Every byte but the padding (which Fast CDR leaves uninitialised) is the same: the
     # differing ones are all zero here.
     assert all(ours[i] == 0 for i in range(len(ours)) if ours[i] != theirs[i])
-    rosbags = typestore().deserialize_cdr(ours, "importance_msgs/msg/ObjectImportanceArray")
+    rosbags: Any = typestore().deserialize_cdr(ours, "importance_msgs/msg/ObjectImportanceArray")
     assert [o.id for o in rosbags.objects] == [o.id for o in msg.objects]
     assert rosbags.header.stamp.nanosec == msg.header.stamp.nanosec
 
