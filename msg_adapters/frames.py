@@ -36,10 +36,13 @@ def rotation_from_quaternion(x: float, y: float, z: float, w: float) -> FloatArr
     :raises InvalidInputError: for a non-finite or (near) zero quaternion.
     """
     q = np.array([x, y, z, w], dtype=np.float64)
-    norm = float(np.linalg.norm(q))
+    # np.linalg.norm's own formula for a float vector, sqrt(q . q), without its checks;
+    # the rest in Python floats: the same IEEE operations as numpy's, a third of the time
+    # (this runs once per object of every list).
+    norm = math.sqrt(float(q.dot(q)))
     if not math.isfinite(norm) or norm < 1e-9:
         raise InvalidInputError(f"invalid quaternion {q.tolist()}")
-    x, y, z, w = q / norm
+    x, y, z, w = (float(v) / norm for v in q)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],

@@ -101,7 +101,8 @@ def centre_box(pose: Any, size: tuple[float, float, float], lift: float) -> Floa
     """Box ``[x, y, z, l, w, h, yaw]`` for a pose, lifted by ``lift`` [m] along its up axis."""
     p, q = pose.position, pose.orientation
     rotation = rotation_from_quaternion(q.x, q.y, q.z, q.w)
-    centre = np.array([p.x, p.y, p.z], dtype=np.float64) + rotation[:, 2] * lift
+    up = rotation[:, 2].tolist()
+    centre = [float(p.x) + up[0] * lift, float(p.y) + up[1] * lift, float(p.z) + up[2] * lift]
     box = np.array([*centre, *size, yaw_from_rotation(rotation)], dtype=np.float64)
     if not np.isfinite(box).all():
         raise RejectedObjectError(f"non-finite box {box.tolist()}")
