@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import statistics
 import sys
 import tempfile
@@ -138,6 +139,14 @@ def thread_cpu_seconds(pid: int) -> dict[str, float]:
     return out
 
 
+def _harness_cpu() -> dict[str, float]:
+    """CPU [s] of this process (the probe) and of its reaped children (the player)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(
+        resource.RUSAGE_CHILDREN)  # fmt: skip
+    return {"player": children.ru_utime + children.ru_stime,
+            "probe": own.ru_utime + own.ru_stime}  # fmt: skip
+
+
 def _per_sweep_ms(
     before: dict[str, float], after: dict[str, float], sweeps: int
 ) -> dict[str, float]:
@@ -171,18 +180,21 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
             pin_threads(node.pid, cpu)
         load = os.getloadavg()
         cpu_before, threads_before = cpu_seconds(node.pid), thread_cpu_seconds(node.pid)
+        harness_before = _harness_cpu()
         session.play(play_command(bag, rate, clock=True, delay=1.0))
         _wait_settled(probe, 10.0)
         cpu_used = cpu_seconds(node.pid) - cpu_before
         threads_after = thread_cpu_seconds(node.pid)
+        harness_after = _harness_cpu()
         view = _node_view(probe)
         code = session.stop("node")
     finally:
         session.close()
         probe.close()
     sweeps = count_sweeps(bag)
-    latency = [1e3 * (t - probe.sweeps[s]) for s, (t, _) in probe.results.items()
-               if s in probe.sweeps]  # fmt: skip
+    by_stamp = sorted((s, 1e3 * (t - probe.sweeps[s])) for s, (t, _) in probe.results.items()
+                      if s in probe.sweeps)  # fmt: skip
+    latency = [ms for _, ms in by_stamp]
     return {
         "rate": rate,
         "lidar_hz": round(10.0 * rate, 2),
@@ -191,10 +203,15 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
         "published": len(probe.results),
         "dropped": sweeps - len(probe.results),
         "latency_ms": _percentiles(latency),
+        # Per published sweep in stamp order (where the tail sits: start-up, bursts).
+        "latency_ms_by_sweep": [round(ms, 1) for ms in latency],
         # The node's CPU time while playing (all its threads, DDS included), per sweep: what
         # one core must give it, whatever else runs on the machine.
         "node_cpu_ms_per_sweep": round(1e3 * cpu_used / max(sweeps, 1), 1),
         "node_cpu_ms_per_sweep_by_thread": _per_sweep_ms(threads_before, threads_after, sweeps),
+        # What the measuring side used meanwhile (unpinned: it may share the node's core):
+        # the player process and this process (the probe receives every cloud too).
+        "harness_cpu_ms_per_sweep": _per_sweep_ms(harness_before, harness_after, sweeps),
         **view,
         "node_exit_code": code,
         "loadavg_at_start": [round(x, 2) for x in load],
