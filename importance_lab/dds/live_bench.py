@@ -181,7 +181,9 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
         load = os.getloadavg()
         cpu_before, threads_before = cpu_seconds(node.pid), thread_cpu_seconds(node.pid)
         harness_before = _harness_cpu()
-        session.play(play_command(bag, rate, clock=True, delay=1.0))
+        # 2 s after matching: a loaded machine finishes discovery on the node's side late,
+        # and best-effort samples sent before that are lost (seen as 5 missing first sweeps).
+        session.play(play_command(bag, rate, clock=True, delay=2.0))
         _wait_settled(probe, 10.0)
         cpu_used = cpu_seconds(node.pid) - cpu_before
         threads_after = thread_cpu_seconds(node.pid)
