@@ -86,6 +86,13 @@ def register(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="--live: pin the node to this CPU (e.g. with the other one loaded)",
     )
+    live.add_argument(
+        "--harness-cpu",
+        type=int,
+        default=None,
+        help="--live: pin the measuring side (this process' probe and the player) to this "
+        "CPU, so it does not share the node's (default: unpinned)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -139,5 +146,5 @@ def _run_node(args: argparse.Namespace) -> int:
         print("rates must be > 0 and --ticks >= 1", file=sys.stderr)
         return 2
     if args.live is not None:
-        return live_bench.run_live(bag, args.rate, args.output, args.cpu)
+        return live_bench.run_live(bag, args.rate, args.output, args.cpu, args.harness_cpu)
     return live_bench.run_soak(bag, args.ticks, args.rate[0], args.output)

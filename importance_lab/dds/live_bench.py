@@ -221,11 +221,14 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
 
 
 def run_live(bag: Path, rates: Sequence[float], output: Path | None,
-             cpu: int | None = None) -> int:  # fmt: skip
+             cpu: int | None = None, harness_cpu: int | None = None) -> int:  # fmt: skip
+    if harness_cpu is not None:  # the player and the node inherit it; the node is re-pinned
+        os.sched_setaffinity(0, {harness_cpu})
     results = []
     with tempfile.TemporaryDirectory(prefix="bench_live_") as tmp:
         for rate in rates:
             result = measure(bag, rate, Path(tmp), cpu)
+            result["harness_cpu"] = harness_cpu
             print(json.dumps(result), flush=True)
             results.append(result)
     if output is not None:
