@@ -14,8 +14,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from rclpy.duration import Infinite
 from rclpy.node import Node
-from rclpy.qos import QoSCompatibility, qos_check_compatible
+from rclpy.qos import LivelinessPolicy, QoSCompatibility, QoSProfile, qos_check_compatible
 
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint of an undiscovered node
 
@@ -31,6 +32,19 @@ def drop_event_handlers(node: Node) -> int:
             dropped += 1
         entity.event_handlers = []
     return dropped
+
+
+def effective(profile: QoSProfile) -> QoSProfile:
+    """``profile`` as the graph reports it: unset (0) deadline, lifespan and lease are
+    infinite, the system-default liveliness is automatic (else every peer's reported
+    profile would look incompatible with ours)."""
+    out = QoSProfile(**{k.lstrip("_"): getattr(profile, k) for k in profile.__slots__})
+    for name in ("deadline", "lifespan", "liveliness_lease_duration"):
+        if getattr(out, name).nanoseconds == 0:
+            setattr(out, name, Infinite)
+    if out.liveliness == LivelinessPolicy.SYSTEM_DEFAULT:
+        out.liveliness = LivelinessPolicy.AUTOMATIC
+    return out
 
 
 def _type_name(msg_class: Any) -> str:
@@ -72,12 +86,14 @@ class PeerCheck:
             for info in node.get_publishers_info_by_topic(sub.topic_name):
                 if not self._skip(info):
                     found.append(self._mismatch(sub.topic_name, sub, info, info.qos_profile,
-                                                sub.qos_profile, "publisher"))  # fmt: skip
+                                                effective(sub.qos_profile),
+                                                "publisher"))  # fmt: skip
         for pub in node.publishers:
             for info in node.get_subscriptions_info_by_topic(pub.topic_name):
                 if not self._skip(info):
-                    found.append(self._mismatch(pub.topic_name, pub, info, pub.qos_profile,
-                                                info.qos_profile, "subscription"))  # fmt: skip
+                    found.append(self._mismatch(pub.topic_name, pub, info,
+                                                effective(pub.qos_profile), info.qos_profile,
+                                                "subscription"))  # fmt: skip
         problems = sorted({p for p in found if p})
         for problem in problems:
             if problem not in self.reported:

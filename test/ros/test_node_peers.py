@@ -33,6 +33,10 @@ def contexts() -> Iterator[tuple[Context, Context]]:
         rclpy.shutdown(context=ctx)
 
 
+def _named(infos: list[object]) -> bool:
+    return any(getattr(i, "node_name", "") == "peer_check_peer" for i in infos)
+
+
 def test_wrong_type_and_incompatible_qos_are_reported(contexts: tuple[Context, Context]) -> None:
     ours = Node("peer_check_node", context=contexts[0])
     peer = Node("peer_check_peer", context=contexts[1])
@@ -42,6 +46,15 @@ def test_wrong_type_and_incompatible_qos_are_reported(contexts: tuple[Context, C
     assert drop_event_handlers(ours) == 2 * 4  # 3 entities + /parameter_events
     assert not list(ours.waitables)
     check = PeerCheck(ours)
+    # Peers that can match (default QoS, a latched route) are no problem, once discovered.
+    peer.create_subscription(Path, "/peer_check/plan", lambda m: None, 10)
+    peer.create_publisher(Path, "/peer_check/route", qos.LATCHED)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and not (
+        _named(ours.get_subscriptions_info_by_topic("/peer_check/plan"))
+        and _named(ours.get_publishers_info_by_topic("/peer_check/route"))
+    ):
+        time.sleep(0.05)
     assert check.check() == []
     # A String on the LiDAR topic, a best-effort route (the node wants it reliable and
     # latched) and a latched subscription to a volatile output.
@@ -51,7 +64,7 @@ def test_wrong_type_and_incompatible_qos_are_reported(contexts: tuple[Context, C
     peer.create_subscription(Path, "/peer_check/plan", lambda m: None, qos.LATCHED)
     deadline = time.monotonic() + 10
     problems: list[str] = []
-    while len(problems) < 3 and time.monotonic() < deadline:
+    while len(problems) < 3 and time.monotonic() < deadline:  # discovery
         time.sleep(0.1)
         problems = check.check()
     assert len(problems) == 3, problems
