@@ -28,6 +28,14 @@ def register(parser: argparse.ArgumentParser) -> None:
         "subscribes to is matched (topics nobody subscribes to are not waited for); says "
         "what it waits for and when it gives up",
     )
+    parser.add_argument(
+        "--wait-for-topics",
+        nargs="+",
+        default=(),
+        metavar="TOPIC",
+        help="with --wait-for-subscribers: also wait until these played topics are matched, "
+        "whether or not the graph shows their subscriber yet",
+    )
     parser.add_argument("--delay", type=float, default=0.0, help="[s] pause before playing")
     parser.add_argument(
         "--linger", type=float, default=0.5, help="[s] stay up after the last message"
@@ -47,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
         clock_hz=args.clock_hz,
         topics=args.topics,
         wait_for_subscribers=args.wait_for_subscribers,
+        wait_for_topics=tuple(args.wait_for_topics),
         start_delay=args.delay,
     )
     try:

@@ -35,6 +35,7 @@ import numpy as np
 
 from importance_lab.dds.session import (
     LIDAR_TOPIC,
+    NODE_INPUTS,
     READY_TIMEOUT_S,
     RESULT_TOPIC,
     Probe,
@@ -183,7 +184,7 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None) -> dict[
         harness_before = _harness_cpu()
         # 2 s after matching: a loaded machine finishes discovery on the node's side late,
         # and best-effort samples sent before that are lost (seen as 5 missing first sweeps).
-        session.play(play_command(bag, rate, clock=True, delay=2.0))
+        session.play(play_command(bag, rate, clock=True, delay=2.0, wait_for_topics=NODE_INPUTS))
         _wait_settled(probe, 10.0)
         cpu_used = cpu_seconds(node.pid) - cpu_before
         threads_after = thread_cpu_seconds(node.pid)

@@ -77,6 +77,9 @@ class PlayOptions:
     :param wait_for_subscribers: [s] wait at most this long until every played topic that
         some node in the graph subscribes to is matched by our publisher (topics nobody
         subscribes to are not waited for); 0 = do not wait.
+    :param wait_for_topics: played topics also waited for until matched, whether or not
+        the graph shows a subscriber yet (discovery of a node's endpoints can lag by
+        seconds under load: its first messages were then lost).
     :param start_delay: [s] pause after creating the publishers.
     :param report: where progress lines go (which topics it waits for, when it gives up).
     """
@@ -86,6 +89,7 @@ class PlayOptions:
     clock_hz: float = 40.0
     topics: Sequence[str] | None = None
     wait_for_subscribers: float = 0.0
+    wait_for_topics: Sequence[str] = ()
     start_delay: float = 0.0
     report: Callable[[str], None] = _stderr
 
@@ -144,28 +148,36 @@ class BagPlayer:
         return publishers
 
     def _wait_for_subscribers(self, publishers: Iterable[Any]) -> SubscriberState | None:
-        """Wait until :attr:`SubscriberState.ready` or the timeout, saying what for."""
+        """Wait until :attr:`SubscriberState.ready` (and every ``wait_for_topics`` topic
+        is matched) or the timeout, saying what for."""
         limit = self.options.wait_for_subscribers
         if limit <= 0:
             return None
         report, pubs = self.options.report, list(set(publishers))
+        played = {p.topic_name for p in pubs}
+        required = [t for t in self.options.wait_for_topics if t in played]
         start = time.monotonic()
         next_report = start
         state = subscriber_state(self.node, pubs)
-        while not state.ready and time.monotonic() - start < limit:
+
+        def missing() -> list[str]:
+            return [t for t in required if t not in state.matched and t not in state.waiting]
+
+        while not (state.ready and not missing()) and time.monotonic() - start < limit:
             if time.monotonic() >= next_report:
-                wanted = " ".join(state.waiting) or "(no node subscribes to a bag topic yet)"
-                report(f"play: waiting for subscribers on: {wanted}")
+                wanted = " ".join([*state.waiting, *missing()])
+                report(f"play: waiting for subscribers on: "
+                       f"{wanted or '(no node subscribes to a bag topic yet)'}")  # fmt: skip
                 next_report += REPORT_PERIOD_S
             time.sleep(0.02)
             state = subscriber_state(self.node, pubs)
         waited = time.monotonic() - start
         unsubscribed = " ".join(state.unsubscribed) or "none"
-        if state.ready:
+        if state.ready and not missing():
             report(f"play: matched {' '.join(state.matched)} after {waited:.1f} s "
                    f"(not waited for, no subscriber: {unsubscribed})")  # fmt: skip
         else:
-            still = " ".join(state.waiting) or "no node subscribes to any bag topic"
+            still = " ".join([*state.waiting, *missing()]) or "no node subscribes to any bag topic"
             report(f"play: gave up waiting for subscribers after {limit:g} s; still "
                    f"waiting for: {still}; playing anyway")  # fmt: skip
         return state

@@ -46,13 +46,21 @@ def estimator_command(params_files: Sequence[Path] = (), ros_args: Sequence[str]
             "-r", f"__node:={node_name}", *files, *ros_args]  # fmt: skip
 
 
+# What the estimator subscribes to by default: a player feeding it waits for each.
+NODE_INPUTS = (LIDAR_TOPIC, "/carla/ego_vehicle/odometry", "/carla/ego_vehicle/objects",
+               "/clock")  # fmt: skip
+
+
 def play_command(bag: Path, rate: float = 1.0, clock: bool = True,
                  topics: Sequence[str] = (), wait_for_subscribers: float = 10.0,
-                 delay: float = 0.0) -> list[str]:  # fmt: skip
+                 delay: float = 0.0,
+                 wait_for_topics: Sequence[str] = ()) -> list[str]:  # fmt: skip
     """``importance play BAG --rate R [--clock] [--topics ...] ...``."""
     cmd = [*tool_command("importance", "importance_lab.cli"), "play", str(bag),
            "--rate", str(rate), "--wait-for-subscribers", str(wait_for_subscribers),
            "--delay", str(delay)]  # fmt: skip
+    if wait_for_topics:
+        cmd += ["--wait-for-topics", *wait_for_topics]
     if clock:
         cmd.append("--clock")
     if topics:

@@ -12,6 +12,7 @@ import pytest
 from ros_test_scene import LIDAR, scene_messages, write_bag
 
 from importance_lab.dds.session import (
+    NODE_INPUTS,
     RESULT_TOPIC,
     Probe,
     Session,
@@ -40,7 +41,10 @@ def test_the_same_bag_played_twice_gives_output_both_times(tmp_path: Path) -> No
             _start(session, probe)
             for play in range(2):
                 probe.reset()
-                session.play(play_command(bag, 0.5, clock=True, delay=0.5), timeout=60,
+                # Every input matched first: a subscription discovered late lost the
+                # first messages of a play (the test was flaky under load).
+                session.play(play_command(bag, 0.5, clock=True, delay=0.5,
+                                          wait_for_topics=NODE_INPUTS), timeout=60,
                              name=f"player{play}")  # fmt: skip
                 session.wait(lambda: len(probe.results) >= N_SWEEPS, 10,
                              f"waiting for every result of play {play}")  # fmt: skip
