@@ -5,9 +5,12 @@ read with rosbags (MCAP or sqlite3, raw CDR) and each message is published as th
 serialized bytes it was recorded as, through an rclpy publisher of the message's type, at
 ``bag time / rate``. QoS per topic follows rosbag2's rule: the recorded offer when all
 offers agree (TRANSIENT_LOCAL for latched topics such as the route), else RELIABLE,
-VOLATILE, KEEP_LAST 10. With ``clock`` set, ``/clock`` is published at ``clock_hz`` and
-right before every message, carrying that message's bag time (the bag's own ``/clock``
-topic is then left out).
+VOLATILE, KEEP_LAST 10. With ``clock`` set, ``/clock`` carries the bag time: ``clock_hz``
+times per second of wall time (as ``ros2 bag play --clock``, whatever the rate), and right
+before a message whose stamp is newer than the last ``/clock``, so a node never receives a
+message from its future (the bag's own ``/clock`` topic is then left out). Messages of one
+simulator step share one ``/clock``: each ``/clock`` costs a subscribing rclpy node a pass
+of its executor (about 0.4 ms), which at rate 2 and one per message was 6 ms per sweep.
 """
 
 from __future__ import annotations
@@ -69,20 +72,24 @@ def subscriber_state(node: Node, publishers: Iterable[Any]) -> SubscriberState:
 class PlayOptions:
     """:param rate: playback speed factor (2 = twice as fast).
     :param clock: publish ``/clock`` from the bag time.
-    :param clock_hz: [Hz] periodic ``/clock`` rate.
+    :param clock_hz: [Hz of wall time] periodic ``/clock`` rate.
     :param topics: topics to play; None = all.
     :param wait_for_subscribers: [s] wait at most this long until every played topic that
         some node in the graph subscribes to is matched by our publisher (topics nobody
         subscribes to are not waited for); 0 = do not wait.
+    :param wait_for_topics: played topics also waited for until matched, whether or not
+        the graph shows a subscriber yet (discovery of a node's endpoints can lag by
+        seconds under load: its first messages were then lost).
     :param start_delay: [s] pause after creating the publishers.
     :param report: where progress lines go (which topics it waits for, when it gives up).
     """
 
     rate: float = 1.0
     clock: bool = False
-    clock_hz: float = 100.0
+    clock_hz: float = 40.0
     topics: Sequence[str] | None = None
     wait_for_subscribers: float = 0.0
+    wait_for_topics: Sequence[str] = ()
     start_delay: float = 0.0
     report: Callable[[str], None] = _stderr
 
@@ -141,28 +148,36 @@ class BagPlayer:
         return publishers
 
     def _wait_for_subscribers(self, publishers: Iterable[Any]) -> SubscriberState | None:
-        """Wait until :attr:`SubscriberState.ready` or the timeout, saying what for."""
+        """Wait until :attr:`SubscriberState.ready` (and every ``wait_for_topics`` topic
+        is matched) or the timeout, saying what for."""
         limit = self.options.wait_for_subscribers
         if limit <= 0:
             return None
         report, pubs = self.options.report, list(set(publishers))
+        played = {p.topic_name for p in pubs}
+        required = [t for t in self.options.wait_for_topics if t in played]
         start = time.monotonic()
         next_report = start
         state = subscriber_state(self.node, pubs)
-        while not state.ready and time.monotonic() - start < limit:
+
+        def missing() -> list[str]:
+            return [t for t in required if t not in state.matched and t not in state.waiting]
+
+        while not (state.ready and not missing()) and time.monotonic() - start < limit:
             if time.monotonic() >= next_report:
-                wanted = " ".join(state.waiting) or "(no node subscribes to a bag topic yet)"
-                report(f"play: waiting for subscribers on: {wanted}")
+                wanted = " ".join([*state.waiting, *missing()])
+                report(f"play: waiting for subscribers on: "
+                       f"{wanted or '(no node subscribes to a bag topic yet)'}")  # fmt: skip
                 next_report += REPORT_PERIOD_S
             time.sleep(0.02)
             state = subscriber_state(self.node, pubs)
         waited = time.monotonic() - start
         unsubscribed = " ".join(state.unsubscribed) or "none"
-        if state.ready:
+        if state.ready and not missing():
             report(f"play: matched {' '.join(state.matched)} after {waited:.1f} s "
                    f"(not waited for, no subscriber: {unsubscribed})")  # fmt: skip
         else:
-            still = " ".join(state.waiting) or "no node subscribes to any bag topic"
+            still = " ".join([*state.waiting, *missing()]) or "no node subscribes to any bag topic"
             report(f"play: gave up waiting for subscribers after {limit:g} s; still "
                    f"waiting for: {still}; playing anyway")  # fmt: skip
         return state
@@ -183,19 +198,23 @@ class BagPlayer:
 
     def _run(self, messages: Iterable[Any], publishers: dict[int, Any], clock: Any) -> None:
         rate = self.options.rate
-        clock_step = int(1e9 / self.options.clock_hz)
+        clock_step = max(int(1e9 * rate / self.options.clock_hz), 1)  # [ns of bag time]
         start_wall: float | None = None
         start_bag = next_clock = 0
+        last_clock: int | None = None
         for conn, stamp, raw in messages:
             if start_wall is None:
                 start_wall, start_bag, next_clock = time.monotonic(), stamp, stamp
             while clock is not None and next_clock < stamp:
-                self._sleep_until(start_wall + (next_clock - start_bag) / 1e9 / rate)
-                _publish_clock(clock, next_clock)
+                if last_clock is None or next_clock > last_clock:
+                    self._sleep_until(start_wall + (next_clock - start_bag) / 1e9 / rate)
+                    _publish_clock(clock, next_clock)
+                    last_clock = next_clock
                 next_clock += clock_step
             self._sleep_until(start_wall + (stamp - start_bag) / 1e9 / rate)
-            if clock is not None:
+            if clock is not None and (last_clock is None or stamp > last_clock):
                 _publish_clock(clock, stamp)
+                last_clock = stamp
             publishers[conn.id].publish(bytes(raw))
             self.published += 1
 
