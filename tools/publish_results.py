@@ -2,6 +2,9 @@
 
 Usage: publish_results.py OUT_DIR   (OUT_DIR written by tools/heldout_report.sh)
 
+An optional OUT_DIR/about.md (prose, no figures) says which sets these are and what they
+were, or were not, used for; it follows the standard introduction in both places.
+
 docs/results.md gets the provenance and every table of OUT_DIR/results.md; the README,
 between its ``<!-- results:begin -->`` and ``<!-- results:end -->`` markers, the
 provenance, the goal table and the main table (the ablation rows stay in docs/results.md).
@@ -24,9 +27,6 @@ the `important` flag at the shipped calibrated threshold (what an alert or HUD c
 gets). "before" is the configuration shipped at 5f02844; "after" is what the node runs by
 default now. "goal met": ours (live) beats Inverse Distance by at least 0.10 AP on all
 objects, vehicles and pedestrians, and the flag has recall >= 0.8 with precision >= 0.6.
-The held-out sets were evaluated once before the last estimator decision (yielding, then
-re-decided on development sets only): [docs/evaluation.md](docs/evaluation.md), and that
-first run is [docs/results_first_run.md](docs/results_first_run.md).
 """
 
 
@@ -38,9 +38,10 @@ def main(argv: list[str]) -> int:
     out = Path(argv[0])
     provenance = (out / "provenance.md").read_text().strip()
     blocks = _blocks((out / "results.md").read_text())
+    about_path = out / "about.md"
+    about = about_path.read_text().strip() + "\n" if about_path.exists() else ""
     main_table, goal = blocks[0], blocks[1]
-    intro = INTRO.replace("docs/evaluation.md", "evaluation.md")
-    intro = intro.replace("docs/results_first_run.md", "results_first_run.md")
+    intro = (INTRO + about).replace("](docs/", "](")
     doc = ["# Held-out results", "", intro,
            provenance, "", *(b + "\n" for b in blocks)]  # fmt: skip
     (ROOT / "docs" / "results.md").write_text("\n".join(doc).rstrip() + "\n")
@@ -48,7 +49,7 @@ def main(argv: list[str]) -> int:
     readme = readme_path.read_text()
     head, rest = readme.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
-    section = "\n".join([BEGIN, INTRO, provenance, "", goal, "", main_table, "",
+    section = "\n".join([BEGIN, INTRO + about, provenance, "", goal, "", main_table, "",
                          "Ablation rows: [docs/results.md](docs/results.md).", END])  # fmt: skip
     readme_path.write_text(head + section + tail)
     return 0
