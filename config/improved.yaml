@@ -1,15 +1,16 @@
 # The estimator with the additions beyond the paper that the development sets kept
 # (importance_node.core.config module docstring; docs/evaluation.md). Load after
 # config/estimator.yaml and before config/calibration.yaml. Each key has an ablation row in
-# importance_lab/evaluation/variants.py. The queue is built but left off (it cost AP on the
-# label-version-2 development sets and gained < 0.01 on the version-3 ones: row
-# with_queue), and so are turning forecasts (no gain on either: row with_turn_forecast).
-# Yielding to crossing objects, off on version 2, is on: +0.022 AP on version 3.
+# importance_lab/evaluation/variants.py. Yielding to crossing objects is off and the queue
+# is on: decided on the label-version-3 development sets (seeds 701-703 and 711-713, 78
+# scenes, rule fixed beforehand: flip for >= 0.01 pooled live AP): no_yield +0.039,
+# with_queue +0.018, both together +0.056 (docs/evaluation.md). Turning forecasts stay off
+# (row with_turn_forecast).
 /**:
   ros__parameters:
     estimator:
       planner:
-        yield_to_crossing: true
+        yield_to_crossing: false
       perturbation:
         conflict_geometry: "footprint"
         speed_up_delta: 1.5
@@ -18,7 +19,7 @@
         enabled: true
         weight: 1.0
         attention_range: 25.0
-        queue: false
+        queue: true
       pedestrian:
         method: "max"
         proximity_range: 10.0
