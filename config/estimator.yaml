@@ -62,7 +62,7 @@
         path_step: 1.0  # [m] reference path resolution
         route_max_offset: 10.0  # [m] route farther away is ignored
         route_join_distance: 3.0  # [m]
-        # yield_to_crossing: false  # also stop for objects whose forecast crosses the path ahead (beyond paper) (left to calibration_file)
+        yield_to_crossing: false  # also stop for objects whose forecast crosses the path ahead (beyond paper; off: it cost AP on the version-3 development sets)
         yield_margin: 1.0  # [m] stop this far before the crossing footprint
         yield_time: 1.0  # [s] yield when the object reaches the crossing this much after the ego, or earlier
       removal:
@@ -107,7 +107,7 @@
         tie_break: 0.001  # [-] weight of exp(-distance / tie_break_distance)
         tie_break_distance: 30.0  # [m]
         # attention_range: 0.0  # [m] perturbation score x exp(-(d / range)^2); 0 = off (paper) (left to calibration_file)
-        queue: false  # importance passes along a queue in the ego's lane (beyond paper; off: it cost AP on the development sets)
+        # queue: true  # importance passes along a queue in the ego's lane (beyond paper) (left to calibration_file)
         queue_decay: 0.8  # [-] share passed to the next queued object
         queue_lateral: 1.75  # [m] centre offset from the path that counts as in the lane
       # normalization:  (calibrated: left to calibration_file; defaults without one below)
