@@ -3,8 +3,8 @@
 # config/estimator.yaml and before config/calibration.yaml. Each key has an ablation row in
 # importance_lab/evaluation/variants.py. Yielding to crossing objects is off and the queue
 # is on: decided on the label-version-3 development sets (seeds 701-703 and 711-713, 78
-# scenes, rule fixed beforehand: flip for >= 0.01 pooled live AP): no_yield +0.039,
-# with_queue +0.018, both together +0.056 (docs/evaluation.md). Turning forecasts stay off
+# scenes, rule fixed beforehand: flip for >= 0.01 pooled live AP): yielding off +0.039,
+# queue on +0.018, both together +0.056 (docs/evaluation.md; rows with_yield, no_queue). Turning forecasts stay off
 # (row with_turn_forecast).
 /**:
   ros__parameters:

@@ -19,7 +19,7 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=$ROOT/.venv/bin
 BEFORE=5f02844
 V=paper,no_footprint,no_speed_up_delta,no_interaction,no_attention,pedestrian_proximity
-V=$V,no_yield,with_queue,with_turn_forecast
+V=$V,no_queue,with_yield,with_turn_forecast
 mkdir -p "$OUT"
 git -C "$ROOT" show "$BEFORE:config/estimator.yaml" >"$OUT/estimator_before.yaml"
 git -C "$ROOT" show "$BEFORE:config/calibration.yaml" >"$OUT/calibration_before.yaml"

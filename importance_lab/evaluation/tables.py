@@ -41,8 +41,8 @@ ADDITION_ROWS: dict[str, str] = {
     "no_interaction": "w/o interaction score (ties at zero)",
     "pedestrian_proximity": "pedestrians by proximity only (paper)",
     "no_attention": "w/o attention range (far conflicts count in full)",
-    "no_yield": "w/o yielding to crossing objects",
-    "with_queue": "with queue interaction (off when shipped)",
+    "no_queue": "w/o queue interaction",
+    "with_yield": "with yielding to crossing objects (off when shipped)",
     "with_turn_forecast": "with turning forecasts on arcs (off when shipped)",
 }
 VARIANT_ROWS: dict[str, str] = {**ABLATION_ROWS, **ADDITION_ROWS}

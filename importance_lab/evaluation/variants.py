@@ -32,12 +32,12 @@ ADDITION_SWITCHES: dict[str, tuple[str, Any]] = {
     "no_interaction": ("interaction.enabled", False),
     "pedestrian_proximity": ("pedestrian.method", "proximity"),
     "no_attention": ("interaction.attention_range", 0.0),
-    "no_yield": ("planner.yield_to_crossing", False),
+    "no_queue": ("interaction.queue", False),
 }
 # trial row -> the one key it switches on: additions built but left off in the shipped
 # configuration (decided on development sets), so their row shows what they would do
 TRIAL_SWITCHES: dict[str, tuple[str, Any]] = {
-    "with_queue": ("interaction.queue", True),
+    "with_yield": ("planner.yield_to_crossing", True),
     "with_turn_forecast": ("perturbation.turn_forecast", True),
 }
 # Settings of the paper's method that the improved configuration tunes: the paper row
