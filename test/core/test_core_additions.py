@@ -205,7 +205,7 @@ def test_addition_rows_flip_exactly_their_key_and_paper_row_is_the_paper():
 
 def test_trial_rows_switch_on_exactly_their_key_and_paper_resets_tuned_settings():
     shipped = EstimatorConfig().replace_flat(
-        {**IMPROVED, "interaction.queue": False, "perturbation.turn_forecast": False,
+        {**IMPROVED, "planner.yield_to_crossing": False, "perturbation.turn_forecast": False,
          "interaction.weight": 1.0, "pedestrian.proximity_range": 10.0}
     )  # fmt: skip
     flat = shipped.to_flat()
