@@ -17,8 +17,8 @@ Paper ablations as configurations (all other keys at their defaults):
 * without index weighting: ``perturbation.index_weighting = False``
 
 Additions beyond the paper, each off by default (so the defaults are the paper's method;
-``config/improved.yaml`` switches them on, :mod:`importance_lab.evaluation.variants` has
-one ablation row per switch):
+``config/improved.yaml`` switches on those the development sets kept (all but yielding and
+turning forecasts), :mod:`importance_lab.evaluation.variants` has one row per switch):
 
 * ``perturbation.conflict_geometry = "footprint"``: conflicts by oriented-box gap
   (``static_gap`` / ``moving_gap``) at first contact instead of centre distance;
