@@ -79,7 +79,7 @@ class GcWatch:
         pauses = list(self.pauses_ms)
         return {
             "gc_collections": "/".join(str(n) for n in self.collections),
-            "gc_pause_ms_total": f"{self.total_ms:.1f}",
+            "gc_pause_ms_total": f"{self.total_ms:.2f}",
             "gc_pause_ms_max": f"{max(pauses):.2f}" if pauses else "0.00",
             "gc_frozen_objects": str(self.frozen),
         }
