@@ -47,6 +47,18 @@ from importance_node.package_files import use_dds_profile
 
 NODE_ARGS = ("-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.5")
 STAGES = ("decode", "wait", "adapters", "estimator", "outputs", "publish")
+# the node's LiDAR accounting on /diagnostics that both --live and --soak report
+NODE_KEYS = (
+    "received",
+    "ticked",
+    "rejected",
+    "skipped",
+    "waiting",
+    "balanced",
+    "last_rejection",
+    "last_skip",
+    "resets",
+)
 GC_KEYS = ("gc_collections", "gc_pause_ms_total", "gc_pause_ms_max", "gc_frozen_objects")
 
 
@@ -89,20 +101,7 @@ def _node_view(probe: Probe) -> dict[str, Any]:
         "tick_cpu_ms": parse_summary(tick.get("tick_cpu_ms")),
         "gc": {k: tick.get(k) for k in GC_KEYS},
         "node": {
-            k: lidar.get(k)
-            for k in (
-                "received",
-                "ticked",
-                "rejected",
-                "skipped",
-                "waiting",
-                "balanced",
-                "missing_by_stamp",
-                "nonfinite_points_dropped",
-                "last_rejection",
-                "last_skip",
-                "resets",
-            )
+            k: lidar.get(k) for k in (*NODE_KEYS, "missing_by_stamp", "nonfinite_points_dropped")
         },
     }
 
@@ -330,20 +329,7 @@ def run_soak(bag: Path, ticks: int, rate: float, output: Path | None,
         "loops": loops,
         "sweeps_sent": sent,
         "seconds": round(time.monotonic() - start, 1),
-        "node": {
-            k: lidar.get(k)
-            for k in (
-                "received",
-                "ticked",
-                "rejected",
-                "skipped",
-                "waiting",
-                "balanced",
-                "last_skip",
-                "last_rejection",
-                "resets",
-            )
-        },
+        "node": {k: lidar.get(k) for k in NODE_KEYS},
         "missed_ticks": sent - ticked,
         "rss_mib": {
             "after_warmup": round(warm / 1024, 1),
