@@ -9,13 +9,18 @@ ROS-free (the live node, ``importance_node.ros.runtime``, and ``importance bench
   of milliseconds in the middle of a tick).
 * :class:`TickGc` takes the collector over from the interpreter: automatic collection is
   off (it would run at whichever allocation crosses a threshold, often inside a tick),
-  and the ticking thread calls :meth:`TickGc.between_ticks` after each tick, which runs
-  the collection the interpreter's thresholds would have asked for by then (young
-  generations at once, the oldest only while no tick waits), and re-freezes the heap
-  once after the first ticks (lazily built decoders and caches).
+  and the ticking thread calls :meth:`TickGc.between_ticks` after each tick: the young
+  generation is collected there once the interpreter's first threshold is crossed, and
+  what survives is promoted to the permanent generation at once. Older generations then
+  stay empty, so no pass ever walks the messages and histories a node keeps for a few
+  sweeps (tens of thousands of objects at 20 Hz: 5-12 ms per pass when they aged through
+  the generations). They are freed by reference counting; the only garbage a promotion
+  could keep is a reference cycle among promoted objects, which a tick does not create
+  (``test/ros/test_node_gc.py``) and :meth:`TickGc.idle_sweep` collects in a full pass
+  once no sweep came for a second.
 * :class:`GcWatch` times every collection (``gc.callbacks``), by generation, with the
-  tick it followed and where it ran (``between`` ticks, or ``tick``/``other`` if one ever
-  runs elsewhere).
+  tick it followed and where it ran (``between`` ticks, the ``idle`` full pass, or
+  ``tick``/``other`` if one ever runs elsewhere).
 """
 
 from __future__ import annotations
@@ -49,7 +54,7 @@ class Collection:
     sweep_ns: int  # stamp of the last sweep the tick thread started (-1: none yet)
     generation: int
     ms: float
-    where: str  # "between" (ticks, by TickGc), "freeze" (TickGc), "tick" or "other"
+    where: str  # "between" (ticks), "idle" (the full pass, TickGc), "tick" or "other"
     collected: int
 
     def text(self) -> str:
@@ -68,6 +73,7 @@ class GcWatch:
         self.pauses_ms: collections.deque[float] = collections.deque(maxlen=WINDOW)
         self.log: collections.deque[Collection] = collections.deque(maxlen=LOG_WINDOW)
         self.total_ms = 0.0
+        self.idle_max_ms = 0.0  # the full passes TickGc.idle_sweep runs with no sweep due
         self.sweep_ns = -1
         self.place = "other"  # where a collection starting now runs
         self._tick_thread: int | None = None
@@ -94,7 +100,10 @@ class GcWatch:
             generation = min(max(int(info.get("generation", 0)), 0), 2)
             where = self.place if threading.get_ident() == self._tick_thread else "other"
             self.collections[generation] += 1
-            self.pauses_ms.append(pause)
+            if where == "idle":
+                self.idle_max_ms = max(self.idle_max_ms, pause)
+            else:
+                self.pauses_ms.append(pause)
             self.total_ms += pause
             self.log.append(Collection(self.sweep_ns, generation, pause, where,
                                        int(info.get("collected", 0))))  # fmt: skip
@@ -109,9 +118,11 @@ class GcWatch:
             gc.callbacks.remove(self._callback)
 
     def values(self) -> dict[str, str]:
-        """``/diagnostics`` key-values: collections by generation, total and max pause, the
-        worst pause outside the between-ticks slot, and the last :data:`LOG_WINDOW`
-        collections (``sweep_ns:generation:ms:where:collected``, space separated)."""
+        """``/diagnostics`` key-values: collections by generation, the total pause, the
+        worst pause while sweeps came (every collection but the idle full passes) and
+        the worst idle one, the worst pause outside the between-ticks slot, and the last
+        :data:`LOG_WINDOW` collections (``sweep_ns:generation:ms:where:collected``, space
+        separated)."""
         pauses = list(self.pauses_ms)
         log = list(self.log)
         elsewhere = [c.ms for c in log if c.where in ("tick", "other")]
@@ -119,6 +130,7 @@ class GcWatch:
             "gc_collections": "/".join(str(n) for n in self.collections),
             "gc_pause_ms_total": f"{self.total_ms:.2f}",
             "gc_pause_ms_max": f"{max(pauses):.2f}" if pauses else "0.00",
+            "gc_pause_ms_max_idle": f"{self.idle_max_ms:.2f}",
             "gc_pause_ms_max_outside_between": f"{max(elsewhere):.2f}" if elsewhere else "0.00",
             "gc_frozen_objects": str(self.frozen),
             "gc_log": " ".join(c.text() for c in log),
@@ -129,18 +141,21 @@ class TickGc:
     """The collector run by the tick thread between ticks (see the module docstring).
 
     :meth:`take_over` switches automatic collection off (remembering the interpreter's
-    state and thresholds, restored by :meth:`release`); :meth:`between_ticks` then runs at
-    most one collection per tick, the youngest generation whose allocation count crossed
-    the remembered threshold, as the interpreter would have (the oldest only when
-    ``idle``; it waits for an idle slot otherwise).
+    state and thresholds, restored by :meth:`release`). :meth:`between_ticks` then
+    collects the youngest generation once the interpreter's first threshold is crossed
+    and promotes what survived it to the permanent generation (:func:`gc.freeze`), so no
+    later pass walks it again. What a tick keeps (the newest messages, the histories) is
+    freed by reference counting when dropped; a reference cycle formed among promoted
+    objects could only be collected by a full pass, which :meth:`idle_sweep` runs once the
+    node has had no sweep for ``full_after_idle_s``.
     """
 
-    def __init__(self, watch: GcWatch, refreeze_after: int = 1) -> None:
+    def __init__(self, watch: GcWatch, full_after_idle_s: float = 1.0) -> None:
         self.watch = watch
-        self.refreeze_after = refreeze_after  # ticks before the one-off re-freeze
+        self.full_after_idle_s = full_after_idle_s
         self.thresholds = gc.get_threshold()
         self.ticks = 0
-        self._refreeze_pending = refreeze_after > 0
+        self._ticked_since_sweep = False
         self._holding = False
 
     def take_over(self) -> TickGc:
@@ -165,41 +180,42 @@ class TickGc:
                     gc.enable()
             self._holding = False
 
-    def due(self, idle: bool) -> int | None:
-        """The generation to collect now, None for none."""
-        counts, limits = gc.get_count(), self.thresholds
-        if limits[0] <= 0 or counts[0] < limits[0]:
+    def due(self) -> bool:
+        """Whether the young generation has grown past the interpreter's first threshold."""
+        limit = self.thresholds[0]
+        return limit > 0 and gc.get_count()[0] >= limit
+
+    def collect_young(self, place: str = "between") -> int | None:
+        """Collect the young generation if due and promote its survivors; returns 0 when
+        it ran, None otherwise."""
+        if not self.due():
             return None
-        if counts[1] + 1 < limits[1]:
-            return 0
-        return 2 if idle and counts[2] + 1 >= limits[2] else 1
-
-    def collect_due(self) -> int | None:
-        """While the tick thread waits for a sweep: the due collection, if any (the
-        executor keeps allocating while no tick runs)."""
-        self.watch.at("between")
+        self.watch.at(place)
         try:
-            generation = self.due(idle=True)
-            if generation is not None:
-                gc.collect(generation)
-            return generation
+            gc.collect(0)
+            gc.freeze()
         finally:
             self.watch.at("other")
+        return 0
 
-    def between_ticks(self, idle: bool) -> int | None:
-        """Run the due collection (after a tick was published); returns its generation, or
-        3 for the one-off re-freeze."""
+    def between_ticks(self) -> int | None:
+        """After a published tick: :meth:`collect_young`."""
         self.ticks += 1
-        self.watch.at("between")
+        self._ticked_since_sweep = True
+        return self.collect_young()
+
+    def idle_sweep(self, idle_s: float) -> int | None:
+        """While no sweep came for ``idle_s`` seconds: once ``full_after_idle_s`` is
+        reached, one full pass over everything (cycles among promoted objects), then
+        everything is promoted again; returns 2 when it ran. At most one per pause
+        between ticks. Otherwise the young collection, if due."""
+        if idle_s < self.full_after_idle_s or not self._ticked_since_sweep:
+            return self.collect_young()
+        self.watch.at("idle")
         try:
-            if self._refreeze_pending and idle and self.ticks >= self.refreeze_after:
-                self.watch.at("freeze")
-                self.watch.frozen = settle_heap()
-                self._refreeze_pending = False
-                return 3
-            generation = self.due(idle)
-            if generation is not None:
-                gc.collect(generation)
-            return generation
+            gc.unfreeze()
+            self.watch.frozen = settle_heap()
         finally:
             self.watch.at("other")
+        self._ticked_since_sweep = False
+        return 2

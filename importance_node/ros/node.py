@@ -243,8 +243,8 @@ class EstimatorNode(Node):
                     return synced, self._settings
             deadline = self._assembler.deadline()
             wait = IDLE_WAIT_S if deadline is None else min(IDLE_WAIT_S, deadline - now)
-            if not self._assembler.waiting:
-                self._tick_gc.collect_due()  # idle: what the executor allocated meanwhile
+            if not self._assembler.waiting:  # what the executor allocated meanwhile
+                self._tick_gc.idle_sweep(self._stats["lidar"].silence(now))
             self._lock.wait(timeout=max(wait, 0.001))
         return None
 
@@ -264,9 +264,9 @@ class EstimatorNode(Node):
                 self.get_logger().error(f"tick failed: {type(err).__name__}: {err}")
             finally:
                 self._gc.in_tick(None)
-            # Published: the collection the allocations since the last one call for, now
-            # rather than at whichever allocation of the next tick crosses a threshold.
-            self._tick_gc.between_ticks(idle=not self._assembler.waiting)
+            # Published: the young collection, now rather than at whichever allocation of
+            # the next tick crosses a threshold.
+            self._tick_gc.between_ticks()
 
     @staticmethod
     def _decoded(synced: Synced) -> Synced:

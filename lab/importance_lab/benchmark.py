@@ -68,7 +68,7 @@ def measure(
         est.step(ticks[k % scenes])
     wall, cpu = [], []
     settle_heap()
-    collector = TickGc(GcWatch(), refreeze_after=0).take_over()
+    collector = TickGc(GcWatch()).take_over()
     try:
         for k in range(repeats):
             tick = ticks[k % scenes]
@@ -76,7 +76,7 @@ def measure(
             est.step(tick)
             wall.append(time.perf_counter() - w0)
             cpu.append(time.process_time() - c0)
-            collector.between_ticks(idle=True)
+            collector.between_ticks()
     finally:
         collector.release()
         gc.unfreeze()

@@ -90,7 +90,7 @@ def test_the_node_runs_the_collector_between_ticks_only(node: EstimatorNode) -> 
         _feed(node, [start + i * PERIOD_NS], rng)
     log = list(node._gc.log)
     assert log, "no collection ran between 8 ticks that allocated 8 x 800 containers"
-    assert {c.where for c in log} <= {"between", "freeze"}, log
+    assert {c.where for c in log} <= {"between"}, log
     assert all(c.sweep_ns >= start for c in log)
     values = node._gc.values()
     assert values["gc_pause_ms_max_outside_between"] == "0.00"
@@ -98,47 +98,59 @@ def test_the_node_runs_the_collector_between_ticks_only(node: EstimatorNode) -> 
     assert int(first[0]) == log[0].sweep_ns and int(first[1]) == log[0].generation
 
 
-def test_tick_gc_collects_the_generation_the_thresholds_call_for() -> None:
+def test_tick_gc_collects_the_young_generation_and_promotes_its_survivors() -> None:
     saved, enabled = gc.get_threshold(), gc.isenabled()
     watch = GcWatch().install()
-    policy = TickGc(watch, refreeze_after=0)
+    policy = TickGc(watch)
     try:
         gc.set_threshold(100, 3, 2)
         policy.take_over()
         assert not gc.isenabled()
         gc.collect()
         watch.log.clear()  # that one ran outside the policy ("other")
-        assert policy.between_ticks(idle=True) is None  # nothing allocated yet
-        seen = []
-        keep = []
+        assert policy.between_ticks() is None  # nothing allocated yet
+        keep, seen = [], []
         for _ in range(12):
             keep.append([[i] for i in range(150)])  # > threshold 0 containers
-            seen.append(policy.between_ticks(idle=True))
-        assert 0 in seen and 1 in seen and 2 in seen
-        # The oldest generation waits for an idle slot: only young ones while busy.
-        busy = []
-        for _ in range(12):
-            keep.append([[i] for i in range(150)])
-            busy.append(policy.between_ticks(idle=False))
-        assert 2 not in busy and 1 in busy
-        assert all(c.where == "between" for c in watch.log)
+            seen.append(policy.between_ticks())
+        assert seen == [0] * 12
+        # Survivors were promoted: the older generations stay empty, so no later pass
+        # walks what the ticks keep; the kept lists are still alive and reachable.
+        assert gc.get_objects(1) == [] and gc.get_objects(2) == []
+        assert gc.get_freeze_count() >= 12 * 151
+        assert all(c.where == "between" and c.generation == 0 for c in watch.log)
+        # Garbage in a cycle is found while young, before it could be promoted.
+        cycle: list[object] = [[i] for i in range(150)]
+        cycle.append(cycle)
+        del cycle
+        collected = len(watch.log)
+        assert policy.between_ticks() == 0
+        assert watch.log[collected].collected >= 151
     finally:
         policy.release()
         watch.remove()
         gc.set_threshold(*saved)
+        gc.unfreeze()
     assert gc.isenabled() == enabled  # given back as found
 
 
-def test_tick_gc_refreezes_once_when_idle() -> None:
+def test_tick_gc_collects_promoted_cycles_in_a_full_pass_once_idle() -> None:
     watch = GcWatch().install()
-    policy = TickGc(watch, refreeze_after=2).take_over()
+    policy = TickGc(watch, full_after_idle_s=1.0).take_over()
     try:
-        assert policy.between_ticks(idle=True) != 3  # before the second tick
-        assert policy.between_ticks(idle=False) != 3  # busy: not yet
-        assert policy.between_ticks(idle=True) == 3
-        assert watch.frozen > 0 and gc.get_freeze_count() > 0
-        assert policy.between_ticks(idle=True) != 3  # once only
-        assert any(c.where == "freeze" for c in watch.log)
+        gc.collect()
+        assert policy.idle_sweep(5.0) != 2  # no tick since the start-up pass
+        old: list[object] = [[i] for i in range(800)]
+        assert policy.between_ticks() == 0  # promoted while alive
+        old.append(old)  # then it becomes a cycle and is dropped: only a full pass sees it
+        del old
+        assert policy.idle_sweep(0.2) != 2  # sweeps still coming: no full pass
+        assert policy.idle_sweep(1.5) == 2
+        full = [c for c in watch.log if c.where == "idle"]
+        assert len(full) == 1 and full[0].generation == 2 and full[0].collected >= 801
+        assert float(watch.values()["gc_pause_ms_max_idle"]) == pytest.approx(full[0].ms, abs=0.01)
+        assert policy.idle_sweep(5.0) != 2  # once per pause between ticks
+        assert watch.frozen > 0  # counted by the full pass
     finally:
         policy.release()
         watch.remove()

@@ -59,7 +59,7 @@ NODE_KEYS = (
     "last_skip",
     "resets",
 )
-GC_KEYS = ("gc_collections", "gc_pause_ms_total", "gc_pause_ms_max",
+GC_KEYS = ("gc_collections", "gc_pause_ms_total", "gc_pause_ms_max", "gc_pause_ms_max_idle",
            "gc_pause_ms_max_outside_between", "gc_frozen_objects")  # fmt: skip
 # A run counts only where the machine's stall probe (importance_lab.hud.probe, one per CPU)
 # saw no wake-up later than this during the play (docs/live.md, toolchain note on latency).
@@ -126,13 +126,14 @@ def _alone(probe: Probe) -> None:
 def _gc_view(tick: dict[str, str], sweeps: Sequence[int]) -> dict[str, Any]:
     """The node's collector figures and every collection it logged, per sweep."""
     log = parse_gc_log(tick.get("gc_log"), sweeps)
-    elsewhere = [c for c in log if c["where"] not in ("between", "freeze")]
+    elsewhere = [c for c in log if c["where"] not in ("between", "idle")]
     return {
         **{k: tick.get(k) for k in GC_KEYS},
-        "pause_ms_max_logged": max((c["ms"] for c in log), default=0.0),
+        "pause_ms_max_logged": max((c["ms"] for c in log if c["where"] != "idle"), default=0.0),
         "collections_outside_between_ticks": len(elsewhere),
         # every collection: after which sweep (stamp order), generation, pause, where
-        # ("between" ticks or the one-off "freeze"; "tick"/"other" would be a regression)
+        # ("between" ticks, or the "idle" full pass once no sweep came for a second;
+        # "tick"/"other" would be a regression)
         "collections": log,
     }
 
