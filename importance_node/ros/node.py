@@ -2,8 +2,8 @@
 
 Threads: the executor (a ``SingleThreadedExecutor``, see :mod:`.main`) runs only short
 callbacks: deserialise and store a message in the :class:`~msg_adapters.assembly.
-TickAssembler`, and a 50 ms housekeeping timer (stale LiDAR, ``/diagnostics``). The tick
-runs in a thread of its own, woken by the callbacks:
+TickAssembler`, and a housekeeping timer (every 0.2 s at most: stale LiDAR,
+``/diagnostics``). The tick runs in a thread of its own, woken by the callbacks:
 
 1. take the oldest ready sweep with the odometry/objects nearest to its stamp;
 2. turn them into a ``TickInput`` (:func:`msg_adapters.assembly.assemble`);
@@ -66,7 +66,7 @@ from msg_adapters.importance import (
 from msg_adapters.importance_cdr import object_importance_array_cdr
 from msg_adapters.tick import TickConfig
 
-HOUSEKEEPING_PERIOD_S = 0.05
+HOUSEKEEPING_PERIOD_S = 0.2  # at most: an executor pass per sweep costs ~0.4 ms of CPU
 PEER_CHECK_PERIOD_S = 2.0  # type and QoS mismatches with peers, from the graph (graph.py)
 IDLE_WAIT_S = 0.05  # the tick thread re-checks at least this often (max_wait deadlines)
 STOP_TIMEOUT_S = 2.0
@@ -151,10 +151,16 @@ class EstimatorNode(Node):
         self._pub_markers = self.create_publisher(MarkerArray, "~/markers", qos.OUTPUT)
         self._pub_plan = self.create_publisher(Path, "~/ego_plan", qos.OUTPUT)
         self._pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", qos.OUTPUT)
-        self.create_timer(HOUSEKEEPING_PERIOD_S, self._housekeeping, clock=self._steady)
+        # Often enough for /diagnostics' period and to see an input go stale in a fifth
+        # of its timeout.
+        period = min(HOUSEKEEPING_PERIOD_S, s.diagnostics_period_s, s.stale_timeout_s / 5)
+        self.create_timer(period, self._housekeeping, clock=self._steady)
 
-    def _now_s(self) -> float:
-        return self._steady.now().nanoseconds * 1e-9
+    @staticmethod
+    def _now_s() -> float:
+        # The steady clock the housekeeping timer runs on (CLOCK_MONOTONIC, as rcl's),
+        # without building an rclpy Time per call (several per message).
+        return time.monotonic()
 
     def destroy_node(self) -> None:
         """Stop the tick thread (it finishes the tick it is in), then the node."""

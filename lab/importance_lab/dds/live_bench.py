@@ -6,8 +6,10 @@ process records the first arrival of every sweep and of every result; per rate t
 holds
 
 * ``sweeps`` (LiDAR messages in the bag), ``published`` (results seen), ``dropped``;
-* ``latency_ms`` {p50, p95, p99, max}: sweep arrival -> result arrival at the probe, both on
-  this process' monotonic clock (sweep-to-publish, plus one small DDS hop);
+* ``latency_ms`` {p50, p95, p99, max}: sweep-to-publish, from the player's write of the
+  sweep to the node's write of its result (both DDS source timestamps, the system clock),
+  so a stall of this process does not show in it; ``latency_ms_at_probe``: the same
+  from this process' arrival times (one more DDS hop, and its own scheduling);
 * ``stages_ms``: where the node's time goes, from its own ``/diagnostics`` (deserialising
   the cloud, waiting for its inputs, adapters, estimator, output building, publishing);
 * ``node``: its accounting (``received == ticked + rejected + skipped + waiting``).
@@ -109,6 +111,17 @@ def parse_gc_log(text: str | None, sweeps: Sequence[int]) -> list[dict[str, Any]
         out.append({"sweep": index.get(int(stamp), -1), "generation": int(generation),
                     "ms": float(ms), "where": where, "collected": int(collected)})  # fmt: skip
     return out
+
+
+def sweep_to_publish(probe: Probe) -> tuple[list[float], list[float]]:
+    """Per result, in stamp order, of a sweep the probe saw: the writers' times (the
+    player's write of the sweep to the node's write of its result, DDS source timestamps
+    on the system clock) and the probe's own arrival times [ms]."""
+    with probe._lock:
+        stamps = sorted(s for s in probe.results if s in probe.sweeps)
+        written = [1e-6 * (probe.results_written[s] - probe.sweeps_written[s]) for s in stamps]
+        arrived = [1e3 * (probe.results[s][0] - probe.sweeps[s]) for s in stamps]
+    return written, arrived
 
 
 def _alone(probe: Probe) -> None:
@@ -303,9 +316,7 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None,
         session.close()
         probe.close()
     sweeps = count_sweeps(bag)
-    by_stamp = sorted((s, 1e3 * (t - probe.sweeps[s])) for s, (t, _) in probe.results.items()
-                      if s in probe.sweeps)  # fmt: skip
-    latency = [ms for _, ms in by_stamp]
+    latency, at_probe = sweep_to_publish(probe)
     return {
         "rate": rate,
         "lidar_hz": round(10.0 * rate, 2),
@@ -316,6 +327,8 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None,
         "latency_ms": _percentiles(latency),
         # Per published sweep in stamp order (where the tail sits: start-up, bursts).
         "latency_ms_by_sweep": [round(ms, 1) for ms in latency],
+        # The same from this process' arrival times: a stalled probe shows here only.
+        "latency_ms_at_probe": _percentiles(at_probe),
         # The node's CPU time while playing (all its threads, DDS included), per sweep: what
         # one core must give it, whatever else runs on the machine.
         "node_cpu_ms_per_sweep": round(1e3 * cpu_used / max(sweeps, 1), 1),

@@ -105,6 +105,11 @@ class Probe:
         self._lock = threading.Lock()
         self.sweeps: dict[int, float] = {}
         self.results: dict[int, tuple[float, Any]] = {}
+        # The writers' own times (DDS source timestamps, system clock [ns]) of each sweep
+        # (the player's) and each result (the node's): sweep-to-publish without this
+        # process' scheduling in it.
+        self.sweeps_written: dict[int, int] = {}
+        self.results_written: dict[int, int] = {}
         self.diagnostics: list[Any] = []
         sub = self.node.create_subscription
         sub(ObjectImportanceArray, result_topic, self._on_result, qos.PROBE)
@@ -122,18 +127,22 @@ class Probe:
         except Exception:  # the context was shut down by close()
             return
 
-    def _on_result(self, msg: Any) -> None:
+    def _on_result(self, msg: Any, info: dict[str, int]) -> None:
         now = time.monotonic()
+        stamp = header_ns(msg)
         with self._lock:
-            self.results.setdefault(header_ns(msg), (now, msg))
+            self.results.setdefault(stamp, (now, msg))
+            self.results_written.setdefault(stamp, int(info["source_timestamp"]))
 
-    def _on_sweep(self, raw: bytes) -> None:
+    def _on_sweep(self, raw: bytes, info: dict[str, int]) -> None:
         # The stamp sits right after the 4-byte CDR header: no need to decode the cloud.
         now = time.monotonic()
         sec = int.from_bytes(raw[4:8], "little", signed=True)
         nanosec = int.from_bytes(raw[8:12], "little")
+        stamp = sec * 1_000_000_000 + nanosec
         with self._lock:
-            self.sweeps.setdefault(sec * 1_000_000_000 + nanosec, now)
+            self.sweeps.setdefault(stamp, now)
+            self.sweeps_written.setdefault(stamp, int(info["source_timestamp"]))
 
     def _on_diagnostics(self, msg: Any) -> None:
         with self._lock:
@@ -148,6 +157,8 @@ class Probe:
         with self._lock:
             self.sweeps.clear()
             self.results.clear()
+            self.sweeps_written.clear()
+            self.results_written.clear()
             self.diagnostics.clear()
 
     def subscribers(self, topic: str) -> int:
