@@ -112,10 +112,14 @@ class Probe:
         self.results_written: dict[int, int] = {}
         self.diagnostics: list[Any] = []
         sub = self.node.create_subscription
-        sub(ObjectImportanceArray, result_topic, self._on_result, qos.PROBE)
+        # A callback of two parameters gets the message info too (rclpy's Subscription
+        # checks the signature; its create_subscription annotation names only one).
+        with_info: Any = self._on_result
+        sub(ObjectImportanceArray, result_topic, with_info, qos.PROBE)
         sub(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos.PROBE)
         if lidar_topic:
-            sub(PointCloud2, lidar_topic, self._on_sweep, qos.SENSOR, raw=True)
+            with_info = self._on_sweep
+            sub(PointCloud2, lidar_topic, with_info, qos.SENSOR, raw=True)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
