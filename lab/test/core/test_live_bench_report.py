@@ -1,12 +1,30 @@
 """``importance bench --live`` reporting: the node's collector log per sweep, the stall
 probe's verdict (importance_lab.dds.live_bench)."""
 
+import threading
+from types import SimpleNamespace
+
 from importance_lab.dds.live_bench import (
     PROBE_LIMIT_MS,
     parse_gc_log,
     probe_line,
     stall_verdict,
+    sweep_to_publish,
 )
+
+
+def test_sweep_to_publish_is_taken_from_the_writers_times_not_the_probes() -> None:
+    # Sweep 2's result and sweep 3's cloud reached a stalled probe late and together.
+    probe = SimpleNamespace(
+        _lock=threading.Lock(),
+        sweeps={1: 10.000, 2: 10.100, 3: 10.420, 4: 10.300},
+        results={1: (10.020, None), 2: (10.421, None), 3: (10.425, None)},
+        sweeps_written={1: 9_000_000_000, 2: 9_100_000_000, 3: 9_200_000_000, 4: 9_300_000_000},
+        results_written={1: 9_019_000_000, 2: 9_122_000_000, 3: 9_215_000_000},
+    )
+    written, at_probe = sweep_to_publish(probe)  # type: ignore[arg-type]
+    assert [round(ms, 3) for ms in written] == [19.0, 22.0, 15.0]  # 4: no result, not listed
+    assert [round(ms, 3) for ms in at_probe] == [20.0, 321.0, 5.0]
 
 
 def test_gc_log_items_map_to_sweeps_in_stamp_order() -> None:
