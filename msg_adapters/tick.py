@@ -15,7 +15,7 @@ import numpy as np
 
 from importance_node.core.settings import NodeSettings
 from importance_node.core.types import InvalidInputError, Objects, TickInput
-from msg_adapters.detections import get_adapter
+from msg_adapters.detections import FramedObjects, get_adapter
 from msg_adapters.frames import FrameGraph, RigidTransform, UnknownFrameError
 from msg_adapters.odometry import ego_frame_transform, ego_state_from_odometry
 from msg_adapters.path import polyline_from_path
@@ -133,7 +133,8 @@ def prepare_tick(
     """Build the tick for one LiDAR sweep.
 
     :param cloud: ``sensor_msgs/PointCloud2``; its stamp is the tick's stamp.
-    :param objects_msg: message of the configured detections type, or None (no objects).
+    :param objects_msg: message of the configured detections type, the
+        :class:`FramedObjects` its adapter read from its bytes, or None (no objects).
     :param odom: ``nav_msgs/Odometry`` nearest to the sweep.
     :param route: ``nav_msgs/Path`` or None.
     :raises InvalidInputError: malformed cloud or odometry, or a frame that cannot be
@@ -148,7 +149,11 @@ def prepare_tick(
     if objects_msg is None:
         notes.append("no objects message: tick has no objects")
     else:
-        framed = get_adapter(config.detections_type).convert(objects_msg)
+        framed = (
+            objects_msg
+            if isinstance(objects_msg, FramedObjects)
+            else get_adapter(config.detections_type).convert(objects_msg)
+        )
         objects = framed.to_ego(graph.to_ego(framed.frame_id))
         notes.extend(framed.rejected)
     tick = TickInput(

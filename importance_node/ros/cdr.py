@@ -27,6 +27,8 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from msg_adapters.detections import DetectionAdapter
+
 Decoder = Callable[[bytes], Any]
 
 
@@ -146,3 +148,17 @@ def decoder_for(msg_class: type) -> tuple[Decoder, str]:
         return CdrDecoder(msg_class), "rosbags"
     except (KeyError, TypesysError):
         return _rclpy_decoder(msg_class), "rclpy"
+
+
+def direct_decoder(adapter: DetectionAdapter, msg_class: type) -> Decoder | None:
+    """The adapter's own reader of the bytes (:attr:`DetectionAdapter.from_cdr`, giving
+    :class:`~msg_adapters.detections.FramedObjects`) where the installed ``msg_class`` and
+    the types it uses have exactly the fields of its ``cdr_layout``; else None."""
+    if adapter.from_cdr is None:
+        return None
+    classes = {name.replace("/msg/", "/"): cls for name, cls in _classes(msg_class).items()}
+    for name, fields in adapter.cdr_layout.items():
+        cls = classes.get(name)
+        if cls is None or cls.get_fields_and_field_types() != dict(fields):  # type: ignore[attr-defined]
+            return None
+    return adapter.from_cdr

@@ -42,7 +42,7 @@ from importance_node.core.types import InvalidInputError
 from importance_node.estimator import ImportanceEstimator
 from importance_node.parameters import ESTIMATOR_PREFIX, estimator_config, node_settings
 from importance_node.ros import qos
-from importance_node.ros.cdr import MalformedMessageError, decoder_for
+from importance_node.ros.cdr import MalformedMessageError, decoder_for, direct_decoder
 from importance_node.ros.diagnostics import (
     LidarStats,
     TickStats,
@@ -128,11 +128,14 @@ class EstimatorNode(Node):
         # Every input arrives serialised and is decoded by rosbags' CDR decoders (cdr.py),
         # the cloud at once (so its deserialisation is measured), odometry and objects only
         # once a sweep is paired with them (raw.py).
-        objects_type = get_adapter(self._settings.detections_type).message_class()
+        # An object list the adapter reads from its bytes skips the message objects.
+        adapter = get_adapter(self._settings.detections_type)
+        objects_type = adapter.message_class()
         decoders, kinds = {}, []
         for name, cls in (("lidar", PointCloud2), ("odometry", Odometry),
                           ("objects", objects_type)):  # fmt: skip
-            decoders[name], kind = decoder_for(cls)
+            direct = direct_decoder(adapter, cls) if name == "objects" else None
+            decoders[name], kind = (direct, "adapter") if direct else decoder_for(cls)
             kinds.append(f"{name} {kind}")
         self.get_logger().info(f"decoders: {', '.join(kinds)}")
         return decoders

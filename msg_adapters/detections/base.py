@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import importlib
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -131,11 +131,16 @@ class DetectionAdapter:
     :param name: value of the ``detections_type`` parameter.
     :param msg_type: full ROS type name, ``pkg/msg/Name``.
     :param convert: message -> :class:`FramedObjects`.
+    :param from_cdr: optional CDR bytes -> the same :class:`FramedObjects` as ``convert``
+        of the deserialised message, for a node that receives the bytes; usable where the
+        installed types have the fields of ``cdr_layout`` (``pkg/Name`` -> field -> type).
     """
 
     name: str
     msg_type: str
     convert: Callable[[Any], FramedObjects]
+    from_cdr: Callable[[bytes], FramedObjects] | None = None
+    cdr_layout: Mapping[str, Mapping[str, str]] = field(default_factory=dict)
 
     def message_class(self) -> type:
         """The rclpy message class (imported on demand).

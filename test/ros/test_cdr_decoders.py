@@ -5,6 +5,7 @@ bytes are rejected with a clear error."""
 from __future__ import annotations
 
 import array
+import dataclasses
 import math
 from typing import Any
 
@@ -179,3 +180,19 @@ def test_without_a_matching_definition_rclpy_decodes(monkeypatch: pytest.MonkeyP
             decode(raw[:40])
     finally:
         cdr._store.cache_clear()
+
+
+def test_the_object_list_is_read_from_its_bytes_only_where_the_layout_matches() -> None:
+    from derived_object_msgs.msg import ObjectArray
+
+    adapter = get_adapter("derived_object_msgs")
+    direct = cdr.direct_decoder(adapter, ObjectArray)
+    assert direct is not None
+    raw = bytes(serialize_message(_objects()))
+    ours, theirs = direct(raw), adapter.convert(decoder_for(ObjectArray)[0](raw))
+    assert ours.ids == theirs.ids and ours.boxes.tobytes() == theirs.boxes.tobytes()
+    # Installed types with other fields (another version of the package): not used.
+    changed = {**adapter.cdr_layout, "shape_msgs/SolidPrimitive": {"type": "uint8"}}
+    other = dataclasses.replace(adapter, cdr_layout=changed)
+    assert cdr.direct_decoder(other, ObjectArray) is None
+    assert cdr.direct_decoder(get_adapter("vision_msgs"), Detection3DArray) is None
