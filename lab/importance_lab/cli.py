@@ -23,6 +23,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "hoist": ("hoist", "convert the HOIST dataset into bags and labels"),
     "alerts": ("alerts", "count alert-level changes (flicker) of the alert logic on bags"),
     "hud-bench": ("hud_bench", "measure HUD latency, estimator publish to drawn in Chromium"),
+    "watch-only": ("watch_only", "judge object importance by SUMO's driver on saved states"),
 }
 
 

@@ -59,6 +59,12 @@ def frame_features(
     return gtf.SceneFeatures(state.stem, settings.horizon_s, ego.speed, accel, objs)
 
 
+def object_ids(frames: Sequence[Frame]) -> dict[str, int]:
+    """SUMO id -> the bag's object id: numbered in SUMO id order over the clip."""
+    sids = sorted({a.sumo_id for f in frames for a in f.actors})
+    return {sid: i + 1 for i, sid in enumerate(sids)}
+
+
 def _write_scene(
     name: str,
     out: Path,
@@ -71,8 +77,7 @@ def _write_scene(
     panel: Panel,
     seed: int,
 ) -> tuple[list[LabelRow], dict[str, int]]:
-    sids = sorted({a.sumo_id for f in frames for a in f.actors})
-    ids = {sid: i + 1 for i, sid in enumerate(sids)}
+    ids = object_ids(frames)
     rng = np.random.default_rng(np.random.SeedSequence([seed, ep.index, k]))
     sweeps = [scan(f, lidar, rng) for f in frames if f.lidar]
     route = route_near(ep.log, k - steps(settings.record_s))

@@ -38,8 +38,8 @@ import numpy as np
 
 from importance_lab.distributed import Executor, LocalExecutor, Outcome, Progress
 from importance_lab.scenes import ego as ego_mod
-from importance_lab.scenes import sim
-from importance_lab.scenes.clip import finish_scene, label_clip
+from importance_lab.scenes import sim, sumo_state
+from importance_lab.scenes.clip import finish_scene, label_clip, object_ids
 from importance_lab.scenes.demand import DemandOptions
 from importance_lab.scenes.episode import Episode, SceneSettings, log_drive, make_episode, steps
 from importance_lab.scenes.ground_truth.features import SceneFeatures
@@ -119,6 +119,12 @@ class Clip:
     problem: str | None
     seconds: float = 0.0
     cpu_seconds: float = 0.0
+    # the SUMO state of the annotation frame and the episode's inputs (sumo_state.pack)
+    sumo: dict[str, bytes] = field(default_factory=dict)
+    routes: tuple[str, ...] = ()
+    additional: tuple[str, ...] = ()
+    seed: int = 0
+    time_s: float = 0.0
 
     @property
     def usable(self) -> bool:
@@ -181,11 +187,14 @@ def clip_task(job: GenerationJob, drive: Drive, k: int) -> Clip:
             got, problem = None, str(exc)
         finally:
             sim.close()
+        # the state of the annotation frame, kept for importance watch-only
+        files = sumo_state.pack(state, ep.routes, ep.additional) if got is not None else {}
     took = time.perf_counter() - t0, time.process_time() - c0
     if got is None:  # unusable, or too few road users / nobody to label near the ego
         return Clip(None, None, {}, problem, *took)
     frames, feats, marks = got
-    return Clip(frames, feats, marks, None, *took)
+    return Clip(frames, feats, marks, None, *took, files, drive.routes, drive.additional,
+                drive.ep_seed, ep.log.times[k])  # fmt: skip
 
 
 def write_task(
@@ -195,15 +204,33 @@ def write_task(
     killed earlier attempt (the journal does not list it) is replaced."""
     name = f"scene_{job.seed}_{n:03d}"
     shutil.rmtree(job.out / name, ignore_errors=True)
+    shutil.rmtree(sumo_state.bundle_path(job.out, name), ignore_errors=True)
     features_path(job.out, name).unlink(missing_ok=True)
     (job.out / f"{name}.labels.csv").unlink(missing_ok=True)
     ep = Episode(drive.episode, drive.ep_seed, Path(job.net_name), [], [])
     # a usable clip of a full drive
     assert drive.log is not None and clip.frames is not None and clip.features is not None
     ep.log = drive.log
-    return finish_scene(job.out, name, ep, k, maneuver, clip.frames, clip.features,
-                        clip.marks, job.network, LidarModel(job.lidar), job.settings,
-                        job.panel, job.seed)  # fmt: skip
+    _write_state(job, name, clip)
+    try:
+        return finish_scene(job.out, name, ep, k, maneuver, clip.frames, clip.features,
+                            clip.marks, job.network, LidarModel(job.lidar), job.settings,
+                            job.panel, job.seed)  # fmt: skip
+    except BaseException:
+        shutil.rmtree(sumo_state.bundle_path(job.out, name), ignore_errors=True)
+        raise
+
+
+def _write_state(job: GenerationJob, name: str, clip: Clip) -> None:
+    """``<scene>.sumo``: the clip's saved state, inputs and its objects' SUMO ids."""
+    assert clip.frames is not None
+    ids = object_ids(clip.frames)
+    last = clip.frames[-1]
+    objects = {str(ids[a.sumo_id]): [a.sumo_id, a.is_person] for a in last.actors}
+    meta = {"stamp_ns": last.stamp_ns, "time_s": clip.time_s, "seed": clip.seed,
+            "routes": list(clip.routes), "additional": list(clip.additional),
+            "objects": dict(sorted(objects.items(), key=lambda kv: int(kv[0])))}  # fmt: skip
+    sumo_state.write_bundle(job.out, name, clip.sumo, meta, job.net_name, job.net_xml)
 
 
 @dataclass

@@ -92,11 +92,19 @@ def _fast_row(sid: str, is_person: bool, length: float) -> list[float]:
             domain.getSpeed(sid)]  # fmt: skip
 
 
-def roll(state_file: Path, variant: Variant, tracked: Sequence[Tracked], steps: int) -> Rollout:
-    """Restore ``state_file``, apply ``variant`` and step ``steps`` times."""
+def roll(
+    state_file: Path,
+    variant: Variant,
+    tracked: Sequence[Tracked],
+    steps: int,
+    also: Sequence[Variant] = (),
+) -> Rollout:
+    """Restore ``state_file``, apply ``variant`` (and the changes ``also``, e.g. several
+    removals) and step ``steps`` times."""
     sim.restore(state_file)
-    if variant.name != "factual":
-        _apply(variant)
+    for v in (variant, *also):
+        if v.name != "factual":
+            _apply(v)
     ego = np.full((steps, 4), np.nan)
     ego_length = ts.vehicle.getLength(EGO_ID) if EGO_ID in ts.vehicle.getIDList() else 0.0
     objs = {t.sumo_id: np.full((steps, 4), np.nan) for t in tracked}
