@@ -37,7 +37,12 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from importance_lab.evaluation.params import resolve
     from importance_lab.evaluation.replay import ReplaySettings
-    from importance_lab.watch_only.measure import Options, measure_set, write_scene_rows
+    from importance_lab.watch_only.measure import (
+        Options,
+        estimator_scorer,
+        measure_set,
+        write_scene_rows,
+    )
     from importance_lab.watch_only.report import format_set, write_report
     from importance_node.parameters import PRESET_PARAMETER, estimator_config
 
@@ -51,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"importance watch-only: error: {err}", file=sys.stderr)
         return 2
     print(calibration.note)
-    sets = [measure_set(f, options, config, settings) for f in args.folders]
+    scorer = estimator_scorer(config, settings)
+    sets = [measure_set(f, options, scorer) for f in args.folders]
     command = "importance watch-only " + shlex.join(sys.argv[2:] if len(sys.argv) > 2 else [])
     for s in sets:
         print(format_set(s, options, None))

@@ -188,7 +188,7 @@ def clip_task(job: GenerationJob, drive: Drive, k: int) -> Clip:
         finally:
             sim.close()
         # the state of the annotation frame, kept for importance watch-only
-        files = sumo_state.pack(state, ep.routes, ep.additional) if got is not None else {}
+        files = sumo_state.pack(state, ep.net, ep.routes, ep.additional) if got else {}
     took = time.perf_counter() - t0, time.process_time() - c0
     if got is None:  # unusable, or too few road users / nobody to label near the ego
         return Clip(None, None, {}, problem, *took)
@@ -228,9 +228,10 @@ def _write_state(job: GenerationJob, name: str, clip: Clip) -> None:
     last = clip.frames[-1]
     objects = {str(ids[a.sumo_id]): [a.sumo_id, a.is_person] for a in last.actors}
     meta = {"stamp_ns": last.stamp_ns, "time_s": clip.time_s, "seed": clip.seed,
-            "routes": list(clip.routes), "additional": list(clip.additional),
+            "net": job.net_name, "routes": list(clip.routes),
+            "additional": list(clip.additional),
             "objects": dict(sorted(objects.items(), key=lambda kv: int(kv[0])))}  # fmt: skip
-    sumo_state.write_bundle(job.out, name, clip.sumo, meta, job.net_name, job.net_xml)
+    sumo_state.write_bundle(job.out, name, clip.sumo, meta)
 
 
 @dataclass

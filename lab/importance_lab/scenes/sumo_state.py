@@ -8,10 +8,8 @@ Layout, beside the scene's bag ``<folder>/<scene>/``:
   of the bag's annotation frame, its SUMO vehicle or person id;
 * ``<folder>/<scene>.sumo/state.xml.gz``: ``simulation.saveState`` at the annotation
   frame (RNGs and pedestrians included, full precision: see :func:`sim.start`);
-* ``<folder>/<scene>.sumo/<name>.xml.gz``: the episode's route and additional files
-  (vehicles departing after the annotation frame come from them);
-* ``<folder>/sumo-networks/<sha256>.net.xml.gz``: the network, shared by the folder's
-  scenes of the same network.
+* ``<folder>/<scene>.sumo/<name>.xml.gz``: the network and the episode's route and
+  additional files (vehicles departing after the annotation frame come from them).
 
 Every file is gzipped with a zero timestamp, so that the same generation writes the same
 bytes. Each scene folder is written into place by one rename; a problem in reading one
@@ -21,7 +19,6 @@ raises :class:`StateError` naming the scene and what is wrong.
 from __future__ import annotations
 
 import gzip
-import hashlib
 import json
 import os
 import re
@@ -35,7 +32,6 @@ from typing import Any
 
 FORMAT = 1
 SUFFIX = ".sumo"
-NETWORKS = "sumo-networks"
 STATE = "state.xml.gz"
 META = "scene.json"
 
@@ -81,42 +77,44 @@ _HEADER = re.compile(rb"\A(<\?xml[^>]*\?>\s*)<!-- generated on .*?-->\s*", re.DO
 
 
 def _gz(data: bytes) -> bytes:
-    return gzip.compress(_HEADER.sub(rb"\1", data, count=1), compresslevel=9, mtime=0)
+    # a file processed by two tools (randomTrips, then duarouter) carries two comments
+    while (m := _HEADER.match(data)) is not None:
+        data = m.group(1) + data[m.end() :]
+    return gzip.compress(data, compresslevel=9, mtime=0)
 
 
-def pack(state: Path, routes: Sequence[Path], additional: Sequence[Path]) -> dict[str, bytes]:
-    """The scene's files, gzipped, by their name in the scene folder (state first).
+def pack(
+    state: Path, net: Path, routes: Sequence[Path], additional: Sequence[Path]
+) -> dict[str, bytes]:
+    """The scene's files, gzipped, by their name in the scene folder.
 
     :raises ValueError: when two inputs share a file name.
     """
     files = {STATE: _gz(state.read_bytes())}
-    for p in (*routes, *additional):
-        name = f"{p.name}.gz"
+    for p in (net, *routes, *additional):
+        name = f"{p.name.removesuffix('.gz')}.gz"
         if name in files:
             raise ValueError(f"two SUMO inputs are named {p.name}")
-        files[name] = _gz(p.read_bytes())
+        data = p.read_bytes()
+        files[name] = _gz(gzip.decompress(data) if p.name.endswith(".gz") else data)
     return files
 
 
-def write_bundle(
-    folder: Path,
-    scene: str,
-    files: dict[str, bytes],
-    meta: dict[str, Any],
-    net_name: str,
-    net_xml: bytes,
-) -> Path:
-    """Write ``<folder>/<scene>.sumo`` (by one rename) and the shared network if absent.
+def write_bundle(folder: Path, scene: str, files: dict[str, bytes], meta: dict[str, Any]) -> Path:
+    """Write ``<folder>/<scene>.sumo`` by one rename.
 
     :param files: from :func:`pack`. :param meta: ``stamp_ns``, ``time_s``, ``seed``,
-        ``routes`` and ``additional`` (names of :func:`pack`'s inputs), ``objects``
-        (bag id -> ``[sumo id, is person]``).
+        ``net``, ``routes`` and ``additional`` (the names of :func:`pack`'s inputs),
+        ``objects`` (bag id -> ``[sumo id, is person]``).
     """
     folder = Path(folder)
-    net_rel = _write_network(folder, net_name, net_xml)
-    doc = {"format": FORMAT, "scene": scene, **meta, "net": f"../{net_rel}", "state": STATE}
-    doc["routes"] = [f"{Path(r).name}.gz" for r in meta["routes"]]
-    doc["additional"] = [f"{Path(a).name}.gz" for a in meta["additional"]]
+    doc = {"format": FORMAT, "scene": scene, **meta, "state": STATE}
+    for key in ("routes", "additional"):
+        doc[key] = [_stored(r) for r in meta[key]]
+    doc["net"] = _stored(meta["net"])
+    missing = sorted({doc["net"], *doc["routes"], *doc["additional"]} - set(files))
+    if missing:
+        raise ValueError(f"{scene}: the saved state lacks {', '.join(missing)}")
     target = bundle_path(folder, scene)
     staging = folder / f".{target.name}.partial-{socket.gethostname()}-{os.getpid()}"
     shutil.rmtree(staging, ignore_errors=True)
@@ -132,18 +130,9 @@ def write_bundle(
     return target
 
 
-def _write_network(folder: Path, net_name: str, net_xml: bytes) -> str:
-    """The network under ``sumo-networks/`` named by its content; relative path."""
-    plain = gzip.decompress(net_xml) if net_name.endswith(".gz") else net_xml
-    data = _gz(plain)
-    rel = f"{NETWORKS}/{hashlib.sha256(data).hexdigest()[:20]}.net.xml.gz"
-    path = folder / rel
-    if not path.is_file():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.partial-{socket.gethostname()}-{os.getpid()}")
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    return rel
+def _stored(name: str) -> str:
+    """The name an input file has in the scene folder (gzipped)."""
+    return f"{Path(name).name.removesuffix('.gz')}.gz"
 
 
 def load_bundle(folder: Path, scene: str, work: Path) -> SavedState:

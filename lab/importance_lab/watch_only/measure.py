@@ -17,6 +17,7 @@ import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import TextIO
 
@@ -92,16 +93,23 @@ def measure_world(
     return rows
 
 
-def measure_scene(
-    bag: Path, options: Options, config: EstimatorConfig, settings: ReplaySettings
-) -> SceneResult:
+# bag, annotation stamp -> the estimator's scores there
+Scorer = Callable[[Path, int], rk.Scores]
+
+
+def estimator_scorer(config: EstimatorConfig, settings: ReplaySettings) -> Scorer:
+    """The estimator replayed as ``importance eval`` replays it."""
+    return partial(rk.estimator_scores, config=config, settings=settings)
+
+
+def measure_scene(bag: Path, options: Options, scorer: Scorer) -> SceneResult:
     """One scene (its bag and the saved state beside it).
 
     :raises StateError: / :class:`RankingError` / a bag read error: the scene is unusable.
     """
     with tempfile.TemporaryDirectory(prefix="watch-only-") as tmp:
         saved = load_bundle(bag.parent, bag.name, Path(tmp))
-        scores = rk.estimator_scores(bag, saved.stamp_ns, config, settings)
+        scores = scorer(bag, saved.stamp_ns)
         candidates = rk.by_score({i: 0.0 for i in scores.importance})
         unknown = sorted(set(candidates) - set(saved.objects), key=id_order)
         if unknown:
@@ -132,12 +140,7 @@ def network_of(folder: Path) -> str:
 
 
 def measure_set(
-    folder: Path,
-    options: Options,
-    config: EstimatorConfig,
-    settings: ReplaySettings,
-    stream: TextIO | None = None,
-    scene: Callable[..., SceneResult] = measure_scene,
+    folder: Path, options: Options, scorer: Scorer, stream: TextIO | None = None
 ) -> SetResult:
     """Every bag of ``folder``; each failure is kept by scene name, the rest measured."""
     stream = stream or sys.stderr
@@ -145,7 +148,7 @@ def measure_set(
     bags = find_bags([folder])
     for n, bag in enumerate(bags, 1):
         try:
-            got = scene(bag, options, config, settings)
+            got = measure_scene(bag, options, scorer)
         except Exception as exc:  # reported by name, counted in the exit status
             out.failures.append(f"{bag.name}: {type(exc).__name__}: {exc}")
             stream.write(f"[{n}/{len(bags)}] {bag.name}: FAILED {out.failures[-1]}\n")

@@ -75,7 +75,8 @@ class World:
         try:
             sim.start(saved.net, saved.routes, saved.additional, saved.seed, state=saved.state)
         except SceneError as exc:
-            raise StateError(f"{saved.scene}: {exc}") from exc
+            raise StateError(f"{saved.scene}: SUMO refused the saved state or its inputs "
+                             f"({exc})") from exc  # fmt: skip
         if abs(sim.time_s() - saved.time_s) > 1e-6:
             raise StateError(f"{saved.scene}: the state restores SUMO time {sim.time_s():.3f} "
                              f"s, the annotation frame is at {saved.time_s:.3f} s")  # fmt: skip

@@ -27,6 +27,8 @@ from importance_lab.scenes.lidar import LidarConfig
 from importance_lab.scenes.network import NetworkError, NetworkOptions
 from importance_lab.scenes.relabel import relabel
 from importance_lab.scenes.sim import SceneError
+from importance_lab.scenes.sumo_state import bundle_path, load_bundle
+from importance_lab.watch_only.world import World
 from importance_node.typestore import typestore
 
 NETWORK = NetworkOptions(kind="grid", size=3, spacing=100.0, lanes=2)
@@ -313,3 +315,30 @@ def test_network_too_small_for_the_ego_route_clear_error_no_bag(tmp_path):
     with pytest.raises(SceneError, match="no car route long enough"):
         generate_scenes(out, 4, 1, NETWORK, DEMAND, LIDAR, settings, log=lambda _: None)
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_the_saved_state_restores_the_annotation_frame(scenes, tmp_path):
+    """``<scene>.sumo``: the same bytes from both runs; SUMO restarted from it holds every
+    object of the bag's last object list where the bag has it (importance watch-only)."""
+    (a, records), (b, _) = scenes
+    name = records[0].scene
+    files = sorted(p.name for p in bundle_path(a, name).iterdir())
+    assert files == sorted(p.name for p in bundle_path(b, name).iterdir())
+    for f in files:
+        assert (bundle_path(a, name) / f).read_bytes() == (bundle_path(b, name) / f).read_bytes()
+    saved = load_bundle(a, name, tmp_path)
+    assert saved.stamp_ns == records[0].annotation_stamp_ns
+    with AnyReader([a / name], default_typestore=typestore()) as reader:
+        objects = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
+                   if c.topic == "/carla/ego_vehicle/objects"][-1].objects  # fmt: skip
+    world = World(saved, 1.0)
+    try:
+        assert objects and {str(o.id) for o in objects} <= set(world.objects)
+        for o in objects:
+            restored, at = world.objects[str(o.id)], o.pose.position
+            # (SUMO restores a pedestrian's lateral offset to 0.1 mm)
+            tol = 1e-4 if restored.is_person else 1e-6
+            assert (restored.x, restored.y) == pytest.approx((at.x, at.y), abs=tol)
+        assert world.deviation(()).max_position == 0.0
+    finally:
+        world.close()
