@@ -58,11 +58,23 @@ def run(args: argparse.Namespace) -> int:
     print(calibration.note)
     scorer = estimator_scorer(config, settings)
     sets = [measure_set(f, options, scorer) for f in args.folders]
-    command = "importance watch-only " + shlex.join(sys.argv[2:] if len(sys.argv) > 2 else [])
+    command = _command(args)
     for s in sets:
         print(format_set(s, options, None))
-    report = write_report(sets, options, args.out, command.strip())
+    report = write_report(sets, options, args.out, command)
     write_scene_rows(sets, args.out / "watch_only_scenes.csv")
     print(f"report: {report.resolve()}")
     failed = [f for s in sets for f in s.failures]
     return 1 if failed or not any(s.scenes for s in sets) else 0
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command line that gives this report (every option spelled out)."""
+    words = ["importance", "watch-only", *map(str, args.folders), "--out", str(args.out)]
+    words += ["--horizon", f"{args.horizon:g}", "--k", args.k, "--draws", str(args.draws)]
+    words += ["--seed", str(args.seed)]
+    for path in args.params_file or []:
+        words += ["--params-file", str(path)]
+    if args.preset:
+        words += ["--preset", args.preset]
+    return shlex.join(words)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from importance_lab.cli import main
 from importance_lab.scenes import sim
 from importance_lab.scenes.network import sumo_binary
 from importance_lab.scenes.sumo_state import (
@@ -185,3 +186,15 @@ def test_bad_scenes_fail_by_name_and_the_others_are_measured(folder, tmp_path):
     text = report.read_text()
     assert "| Oracle (single-object influence) | 0.00 |" in text and "d_unknown" in text
     assert (tmp_path / "out" / "watch_only_set.png").stat().st_size > 0
+
+
+def test_the_command_reports_a_scene_without_state_and_refuses_bad_options(tmp_path, capsys):
+    (tmp_path / "set" / "old_scene").mkdir(parents=True)
+    (tmp_path / "set" / "old_scene" / "metadata.yaml").write_text("stand-in bag\n")
+    out = tmp_path / "out"
+    assert main(["watch-only", str(tmp_path / "set"), "--out", str(out), "--k", "x"]) == 2
+    assert main(["watch-only", str(tmp_path / "set"), "--out", str(out)]) == 1
+    captured = capsys.readouterr()
+    assert "old_scene: FAILED" in captured.err and "no saved SUMO state" in captured.err
+    report = (out / "watch_only.md").read_text()
+    assert "importance watch-only" in report and "old_scene" in report
