@@ -91,10 +91,11 @@ def plot_set(result: SetResult, options: Options, path: Path) -> Path:
         ax.set_ylabel(what)
         ax.set_xticks(ks)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
     fig.suptitle(f"watch-only: {result.name} ({len(result.scenes)} scenes, "
                  f"horizon {options.horizon_s:g} s)")  # fmt: skip
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.07, 1.0, 1.0))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

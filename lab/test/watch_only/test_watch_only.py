@@ -9,8 +9,10 @@ from pathlib import Path
 
 import pytest
 
+from importance_lab.bag.labels import read_labels
 from importance_lab.cli import main
 from importance_lab.scenes import sim
+from importance_lab.scenes.index import read_index
 from importance_lab.scenes.network import sumo_binary
 from importance_lab.scenes.sumo_state import (
     StateError,
@@ -198,3 +200,16 @@ def test_the_command_reports_a_scene_without_state_and_refuses_bad_options(tmp_p
     assert "old_scene: FAILED" in captured.err and "no saved SUMO state" in captured.err
     report = (out / "watch_only.md").read_text()
     assert "importance watch-only" in report and "old_scene" in report
+
+
+def test_every_bundled_scene_has_a_state_that_restores(repo_root, tmp_path):
+    bags = repo_root / "bags"
+    scenes = [r.scene for r in read_index(bags / "index.csv")]
+    assert scenes and all((bundle_path(bags, s) / "scene.json").is_file() for s in scenes)
+    world = World(load_bundle(bags, scenes[0], tmp_path), 1.0)
+    try:
+        labelled = {r.object_id for r in read_labels(bags / f"{scenes[0]}.labels.csv").rows}
+        assert labelled <= set(world.objects)
+        assert world.deviation(()).max_position == 0.0
+    finally:
+        world.close()
