@@ -11,9 +11,11 @@ Layout, beside the scene's bag ``<folder>/<scene>/``:
 * ``<folder>/<scene>.sumo/<name>.xml.gz``: the network and the episode's route and
   additional files (vehicles departing after the annotation frame come from them).
 
-Every file is gzipped with a zero timestamp, so that the same generation writes the same
-bytes. Each scene folder is written into place by one rename; a problem in reading one
-raises :class:`StateError` naming the scene and what is wrong.
+Every file is gzipped with a zero timestamp and without SUMO's generated-on comment, so
+that the same generation writes the same bytes (but for the default RNG's draw count in
+the state, which libsumo keeps counting over every simulation of a process: on Ray it
+depends on the worker's history). Each scene folder is written into place by one rename;
+a problem in reading one raises :class:`StateError` naming the scene and what is wrong.
 """
 
 from __future__ import annotations
