@@ -39,8 +39,10 @@ def run(args: argparse.Namespace) -> int:
     from importance_lab.evaluation.replay import ReplaySettings
     from importance_lab.watch_only.measure import (
         Options,
+        by_network,
         estimator_scorer,
         measure_set,
+        networks_of,
         write_scene_rows,
     )
     from importance_lab.watch_only.report import format_set, write_report
@@ -57,7 +59,11 @@ def run(args: argparse.Namespace) -> int:
         return 2
     print(calibration.note)
     scorer = estimator_scorer(config, settings)
-    sets = [measure_set(f, options, scorer) for f in args.folders]
+    sets = [
+        part
+        for folder in args.folders
+        for part in by_network(measure_set(folder, options, scorer), networks_of(folder))
+    ]
     command = _command(args)
     for s in sets:
         print(format_set(s, options, None))

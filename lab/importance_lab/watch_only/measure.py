@@ -131,12 +131,28 @@ def measure_scene(bag: Path, options: Options, scorer: Scorer) -> SceneResult:
     return SceneResult(bag.name, len(candidates), len(scores.flagged), factual_gap, rows)
 
 
-def network_of(folder: Path) -> str:
-    """The network(s) of a folder's scenes, from its ``index.csv`` ('' without one)."""
+def networks_of(folder: Path) -> dict[str, str]:
+    """Scene -> its network, from the folder's ``index.csv`` (empty without one)."""
     index = Path(folder) / "index.csv"
-    if not index.is_file():
-        return ""
-    return ", ".join(sorted({r.network for r in read_index(index)}))
+    return {r.scene: r.network for r in read_index(index)} if index.is_file() else {}
+
+
+def by_network(result: SetResult, networks: dict[str, str]) -> list[SetResult]:
+    """The set split by network kind (``<set>/<network>``) when it holds several; scenes
+    the index does not list go to ``<set>/unindexed``."""
+    kinds = sorted({networks.get(s.scene, "") for s in result.scenes}
+                   | {networks.get(f.split(": ", 1)[0], "") for f in result.failures})  # fmt: skip
+    if len(kinds) <= 1:
+        result.network = kinds[0] if kinds else ""
+        return [result]
+    out = []
+    for kind in kinds:
+        part = SetResult(f"{result.name}/{kind or 'unindexed'}", kind)
+        part.scenes = [s for s in result.scenes if networks.get(s.scene, "") == kind]
+        part.failures = [f for f in result.failures
+                         if networks.get(f.split(": ", 1)[0], "") == kind]  # fmt: skip
+        out.append(part)
+    return out
 
 
 def measure_set(
@@ -144,7 +160,7 @@ def measure_set(
 ) -> SetResult:
     """Every bag of ``folder``; each failure is kept by scene name, the rest measured."""
     stream = stream or sys.stderr
-    out = SetResult(Path(folder).name, network_of(folder))
+    out = SetResult(Path(folder).name, "")
     bags = find_bags([folder])
     for n, bag in enumerate(bags, 1):
         try:

@@ -45,7 +45,8 @@ def format_set(result: SetResult, options: Options, figure: str | None) -> str:
     flagged = sum(s.flagged for s in result.scenes) / n if n else 0.0
     objects = sum(s.objects for s in result.scenes) / n if n else 0.0
     gap = [s.factual_min_gap for s in result.scenes]
-    title = f"### {result.name}" + (f" ({result.network})" if result.network else "")
+    shown = result.network and not result.name.endswith(f"/{result.network}")
+    title = f"### {result.name}" + (f" ({result.network})" if shown else "")
     lines = [title, "",
              f"{n} scene(s), {objects:.1f} objects and {flagged:.1f} flagged per scene on "
              f"average, horizon {options.horizon_s:g} s, random: {options.draws} draw(s) "

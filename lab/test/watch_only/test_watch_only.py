@@ -22,7 +22,15 @@ from importance_lab.scenes.sumo_state import (
     write_bundle,
 )
 from importance_lab.watch_only import rankings as rk
-from importance_lab.watch_only.measure import FLAGGED, Options, measure_set, measure_world
+from importance_lab.watch_only.measure import (
+    FLAGGED,
+    Options,
+    SceneResult,
+    SetResult,
+    by_network,
+    measure_set,
+    measure_world,
+)
 from importance_lab.watch_only.report import write_report
 from importance_lab.watch_only.world import World
 
@@ -213,3 +221,15 @@ def test_every_bundled_scene_has_a_state_that_restores(repo_root, tmp_path):
         assert world.deviation(()).max_position == 0.0
     finally:
         world.close()
+
+
+def test_a_set_with_two_network_kinds_is_reported_per_kind(world):
+    rows = {("everything", "all"): world.deviation(())}
+    result = SetResult("set", "", [SceneResult(s, 3, 1, 1.0, rows) for s in ("a", "b", "c")],
+                       ["d: StateError: d: no saved SUMO state"])  # fmt: skip
+    parts = by_network(result, {"a": "grid4", "b": "spider6", "c": "grid4", "d": "spider6"})
+    assert [(p.name, [s.scene for s in p.scenes], len(p.failures)) for p in parts] == [
+        ("set/grid4", ["a", "c"], 0), ("set/spider6", ["b"], 1)
+    ]  # fmt: skip
+    single = by_network(result, {"a": "grid4", "b": "grid4", "c": "grid4", "d": "grid4"})
+    assert len(single) == 1 and single[0].network == "grid4"
