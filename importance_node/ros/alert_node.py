@@ -15,7 +15,7 @@ import math
 import threading
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from importance_msgs.msg import ImportanceAlert, ObjectImportanceArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock
@@ -27,6 +27,7 @@ from importance_node.consumers.alert_logic import CHECK_PERIOD_S, Alert, AlertLo
 from importance_node.consumers.parameters import ALERT_PARAMETERS, alert_settings
 from importance_node.consumers.wire import tick_from_array
 from importance_node.ros import qos
+from importance_node.ros.diagnostics import status as diagnostic_status
 from importance_node.ros.parameters import declare_specs
 from msg_adapters.time import stamp_from_ns
 
@@ -133,19 +134,17 @@ class AlertNode(Node):
         """Under the lock."""
         self._last_diagnostics = self._now_s()
         stale = self._last.level is Level.STALE
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.ERROR if stale else DiagnosticStatus.OK,
-            name=f"{self.get_name()}: alert",
-            message=("estimator silent: " if stale else "alerting: ") + self._last.text[:400],
-            hardware_id="importance_alert",
-        )
         values = {"level": self._last.level.name, "object_id": self._last.object.id
                   if self._last.object else "", "active_objects": str(self._last.active),
                   "input": self._settings.objects_topic,
                   **{k: str(v) for k, v in self._counts.items()},
                   **self._input.values(), "balanced": str(self._input.balanced)}  # fmt: skip
-        status.values = [KeyValue(key=k, value=v[:400]) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
+        array = DiagnosticArray(status=[diagnostic_status(
+            f"{self.get_name()}: alert",
+            DiagnosticStatus.ERROR if stale else DiagnosticStatus.OK,
+            ("estimator silent: " if stale else "alerting: ") + self._last.text,
+            values, hardware_id="importance_alert",
+        )])  # fmt: skip
         array.header.stamp = self.get_clock().now().to_msg()
         self._pub_diag.publish(array)
 

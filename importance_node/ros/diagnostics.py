@@ -99,7 +99,7 @@ def input_status(
         "last_stamp_ns": str(stats.last_stamp_ns),
         **(extra or {}),
     }
-    return _status(f"{prefix}: input {stats.name}", level, message, values)
+    return status(f"{prefix}: input {stats.name}", level, message, values)
 
 
 def lidar_values(
@@ -143,7 +143,7 @@ def tick_status(
         "last_reset": tally.last_reset,
         **(extra or {}),
     }
-    return _status(f"{prefix}: tick", level, message, values)
+    return status(f"{prefix}: tick", level, message, values)
 
 
 # Free text (notes, reasons) is cut for display; these values are data a tool parses
@@ -152,14 +152,21 @@ WHOLE_VALUES = frozenset({"gc_log"})
 TEXT_LIMIT = 500
 
 
-def _status(name: str, level: int, message: str, values: dict[str, str]) -> DiagnosticStatus:
-    status = DiagnosticStatus(level=level, name=name, message=message[:TEXT_LIMIT])
-    status.hardware_id = "importance_estimator"
-    status.values = [
+def status(
+    name: str,
+    level: int,
+    message: str,
+    values: dict[str, str],
+    hardware_id: str = "importance_estimator",
+) -> DiagnosticStatus:
+    """One status of any node of this package, free text cut at :data:`TEXT_LIMIT`."""
+    out = DiagnosticStatus(level=level, name=name, message=message[:TEXT_LIMIT])
+    out.hardware_id = hardware_id
+    out.values = [
         KeyValue(key=k, value=v if k in WHOLE_VALUES else v[:TEXT_LIMIT])
         for k, v in values.items()
     ]
-    return status
+    return out
 
 
 def diagnostic_array(statuses: list[DiagnosticStatus]) -> DiagnosticArray:

@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from importance_msgs.msg import ImportanceAlert, ObjectImportanceArray
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import SetParametersResult
@@ -31,6 +31,7 @@ from importance_node.consumers.hud_server import HudServer
 from importance_node.consumers.parameters import HUD_PARAMETERS, hud_settings
 from importance_node.consumers.wire import stamp_ns
 from importance_node.ros import qos
+from importance_node.ros.diagnostics import status as diagnostic_status
 from importance_node.ros.parameters import declare_specs
 
 CHECK_PERIOD_S = 0.05
@@ -177,21 +178,19 @@ class HudNode(Node):
             balanced = all(c.balanced for c in counts)
             rejected = sum(c.rejected for c in counts)
             objects = dict(self._objects)
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if stale else DiagnosticStatus.OK,
-            name=f"{self.get_name()}: hud",
-            message=f"{'no data' if stale else 'live'}; page at {server.address}"
-            + (f"; {rejected} messages rejected" if rejected else ""),
-            hardware_id="importance_hud",
-        )
         values = {"url": server.address, "pages_connected": str(server.clients),
                   "ticks": str(ticks), "objects_topic": self._settings.objects_topic,
                   "balanced": str(balanced), **counted,
                   **{k: str(v) for k, v in objects.items()},
                   "refused_requests": str(server.refused),
                   "last_refusal": server.last_refusal}  # fmt: skip
-        status.values = [KeyValue(key=k, value=v[:400]) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
+        array = DiagnosticArray(status=[diagnostic_status(
+            f"{self.get_name()}: hud",
+            DiagnosticStatus.WARN if stale else DiagnosticStatus.OK,
+            f"{'no data' if stale else 'live'}; page at {server.address}"
+            + (f"; {rejected} messages rejected" if rejected else ""),
+            values, hardware_id="importance_hud",
+        )])  # fmt: skip
         if not self.context.ok():
             return  # stopping: rclpy's signal handler shut the context down before us
         array.header.stamp = self.get_clock().now().to_msg()
