@@ -98,10 +98,12 @@ def object_variants(
     k_stop = min(cfg.hard_stop_index, times.shape[0] - 1)
     normal = torch.stack([-heading[:, 1], heading[:, 0]], dim=1)
     trajs, static = [], []
+    slow = speed < cfg.static_speed
+    ahead = None  # both lane changes share the travel along the heading
     for code in codes:
         if code == FORECAST:
             trajs.append(forecast)
-            static.append(speed < cfg.static_speed)
+            static.append(slow)
         elif code == HARD_STOP:
             trajs.append(forecast[:, k_stop : k_stop + 1].expand_as(forecast))
             static.append(torch.ones_like(speed, dtype=torch.bool))
@@ -110,14 +112,13 @@ def object_variants(
             static.append(speed * cfg.speed_up_factor + cfg.speed_up_delta < cfg.static_speed)
         else:
             side = 1.0 if code == LANE_LEFT else -1.0
-            s = speed[:, None] * times[None]
-            lon, lat = lane_change_offsets(s, (speed * cfg.lane_change_delay)[:, None], cfg)
-            trajs.append(
-                pos[:, None]
-                + lon[..., None] * heading[:, None]
-                + side * lat[..., None] * normal[:, None]
-            )
-            static.append(speed < cfg.static_speed)
+            if ahead is None:
+                s = speed[:, None] * times[None]
+                lon, lat = lane_change_offsets(s, (speed * cfg.lane_change_delay)[:, None], cfg)
+                ahead = pos[:, None] + lon[..., None] * heading[:, None]
+                aside = lat[..., None] * normal[:, None]
+            trajs.append(ahead + side * aside)
+            static.append(slow)
     return torch.stack(trajs, dim=1), torch.stack(static, dim=1)
 
 
@@ -146,39 +147,53 @@ def _segment_directions(seg: torch.Tensor, seg_len: torch.Tensor) -> torch.Tenso
     last = torch.cummax(torch.where(valid, ar, -1), dim=0).values
     unit = seg / seg_len.clamp(min=1e-9)[:, None]
     x_axis = torch.eye(2, dtype=seg.dtype, device=seg.device)[0]  # made on the device
-    return torch.where((last >= 0)[:, None], unit[last.clamp(min=0)], x_axis)
+    return torch.where((last >= 0)[:, None], unit.index_select(0, last.clamp(min=0)), x_axis)
 
 
-def ego_lane_change(
-    plan: torch.Tensor, speed: float, side: float, cfg: PerturbationConfig
-) -> torch.Tensor:
-    """The plan with a lane change laid along it: offsets follow the plan's own shape."""
+Polyline = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]
+
+
+def plan_polyline(plan: torch.Tensor) -> Polyline:
+    """The (K, 2) plan as a polyline from the ego origin: (K + 1, 2) vertices, (K, 2)
+    segments, (K,) their lengths and (K + 1,) the arclength at each vertex."""
     poly = torch.cat([torch.zeros_like(plan[:1]), plan], dim=0)
     seg = poly[1:] - poly[:-1]
     seg_len = torch.linalg.vector_norm(seg, dim=1)
     cum = torch.cat([torch.zeros_like(seg_len[:1]), torch.cumsum(seg_len, 0)])
+    return poly, seg, seg_len, cum
+
+
+def ego_lane_changes(
+    line: Polyline, speed: float, sides: list[float], cfg: PerturbationConfig
+) -> list[torch.Tensor]:
+    """The plan (:func:`plan_polyline`) with a lane change to each side (+1 left, -1
+    right) laid along it: offsets follow the plan's own shape."""
+    poly, seg, seg_len, cum = line
     s0 = torch.full_like(cum[1:], speed * cfg.lane_change_delay)
     lon, lat = lane_change_offsets(cum[1:], s0, cfg)
     i = (torch.searchsorted(cum, lon, right=True) - 1).clamp(0, seg.shape[0] - 1)
-    direction = _segment_directions(seg, seg_len)[i]
+    direction = _segment_directions(seg, seg_len).index_select(0, i)
     normal = torch.stack([-direction[:, 1], direction[:, 0]], dim=1)
-    return poly[i] + (lon - cum[i])[:, None] * direction + side * lat[:, None] * normal
+    ahead = poly.index_select(0, i) + (lon - cum.index_select(0, i))[:, None] * direction
+    # side * (lat * normal) is (side * lat) * normal exactly: side is +-1
+    aside = lat[:, None] * normal
+    return [ahead + side * aside for side in sides]
 
 
 def ego_speed_up(
-    plan: torch.Tensor,
+    line: Polyline,
     path: torch.Tensor,
     path_step: float,
     times: torch.Tensor,
     cfg: PerturbationConfig,
 ) -> torch.Tensor:
-    """The plan sped up along the reference path: arclength ``factor * s + delta * t``.
+    """The plan (:func:`plan_polyline`) sped up along the reference path: arclength
+    ``factor * s + delta * t``.
 
     The plan follows ``path`` (the IDM planner drives along it), so its arclength is the
     polyline length from the ego origin; ``times`` (K,) are the waypoint times [s].
     """
-    poly = torch.cat([torch.zeros_like(plan[:1]), plan], dim=0)
-    s = torch.cumsum(torch.linalg.vector_norm(poly[1:] - poly[:-1], dim=1), 0)
+    s = line[3][1:]
     return along_path(path, path_step, cfg.speed_up_factor * s + cfg.speed_up_delta * times)
 
 
@@ -197,21 +212,21 @@ def ego_variants(
     (:func:`ego_speed_up`); otherwise it scales the plan (the authors' way).
     """
     k_stop = min(cfg.hard_stop_index, plan.shape[0] - 1)
-    out = []
-    for code in codes:
-        if code == FORECAST:
-            out.append(plan)
-        elif code == HARD_STOP:
-            out.append(plan[k_stop : k_stop + 1].expand_as(plan))
-        elif (
-            code == SPEED_UP and cfg.speed_up_delta > 0 and path is not None and times is not None
-        ):
-            out.append(ego_speed_up(plan, path, path_step, times, cfg))
-        elif code == SPEED_UP:
-            out.append(cfg.speed_up_factor * plan)
+    sides = {LANE_LEFT: 1.0, LANE_RIGHT: -1.0}
+    lane = [code for code in codes if code in sides]
+    along = cfg.speed_up_delta > 0 and path is not None and times is not None
+    # one polyline for the speed-up along the path and both lane changes
+    line = plan_polyline(plan) if lane or (along and SPEED_UP in codes) else None
+    made = {FORECAST: plan, HARD_STOP: plan[k_stop : k_stop + 1].expand_as(plan)}
+    if SPEED_UP in codes:
+        if along and line is not None and path is not None and times is not None:
+            made[SPEED_UP] = ego_speed_up(line, path, path_step, times, cfg)
         else:
-            out.append(ego_lane_change(plan, speed, 1.0 if code == LANE_LEFT else -1.0, cfg))
-    return torch.stack(out, dim=0)
+            made[SPEED_UP] = cfg.speed_up_factor * plan
+    if lane and line is not None:
+        changed = ego_lane_changes(line, speed, [sides[c] for c in lane], cfg)
+        made.update(zip(lane, changed, strict=True))
+    return torch.stack([made[code] for code in codes], dim=0)
 
 
 def earliest_conflicts(
@@ -237,10 +252,15 @@ def earliest_conflicts(
         of the pair the cause is named after.
     """
     n_k = objects.shape[2]
-    diff = objects[:, :, None] - ego[None, None]
-    dist = torch.sqrt((diff * diff).sum(-1))
-    k_min = torch.argmin(dist, dim=-1)
-    d_min = dist.gather(-1, k_min[..., None]).squeeze(-1)
+    # Waypoint-major (K, M, Vo, Ve) with x and y apart: torch reduces a leading dim of a
+    # contiguous tensor many times faster than a short trailing one (argmin over the last
+    # dim cost 0.5 ms per tick). Same arithmetic (a sum of two squares is x*x + y*y), and
+    # torch.min along a dim returns the first minimal index, as argmin does.
+    o = objects.permute(2, 3, 0, 1).contiguous()  # (K, 2, M, Vo)
+    e = ego.permute(1, 2, 0).contiguous()  # (K, 2, Ve)
+    dx = o[:, 0, :, :, None] - e[:, 0, None, None, :]
+    dy = o[:, 1, :, :, None] - e[:, 1, None, None, :]
+    d_min, k_min = torch.min(torch.sqrt(dx * dx + dy * dy), dim=0)
     tau = torch.where(static, cfg.static_distance, cfg.moving_distance)[:, :, None]
     return pick_earliest(torch.where(d_min < tau, k_min, n_k), usable, n_k)
 
