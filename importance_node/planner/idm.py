@@ -48,18 +48,21 @@ def corridor_points(
     # Most selective test first (lateral band), the rest on the survivors only.
     y = points[:, 1]
     idx = torch.nonzero((y >= lo[1]) & (y <= hi[1])).flatten()
-    p = points[idx]
+    # Gathers by index_select: tensor indexing costs several times as much.
+    p = points.index_select(0, idx)
     x, y, z = p[:, 0], p[:, 1], p[:, 2]
     keep = (z > cfg.ground_clearance) & (z < cfg.max_obstacle_height)
     keep &= (x >= lo[0]) & (x <= hi[0])
     keep &= ~((x.abs() < front) & (y.abs() < 0.5 * cfg.ego_width))
-    idx = idx[keep]
+    kept = torch.nonzero(keep).flatten()
+    idx = idx.index_select(0, kept)
     seg_len = torch.linalg.vector_norm(ab, dim=1)
-    seg, dist, t = nearest_segment(points[idx, :2], a, ab, seg_len, half)
-    s = seg.to(points.dtype) * path_step + t * seg_len[seg]
-    near = (dist <= half) & (s > front) & (s <= s_max)
-    tangent = ab[seg] / seg_len[seg, None]
-    return idx[near], s[near], tangent[near]
+    seg, dist, t = nearest_segment(p.index_select(0, kept)[:, :2], a, ab, seg_len, half)
+    s = seg.to(points.dtype) * path_step + t * seg_len.index_select(0, seg)
+    near = torch.nonzero((dist <= half) & (s > front) & (s <= s_max)).flatten()
+    seg = seg.index_select(0, near)
+    tangent = ab.index_select(0, seg) / seg_len.index_select(0, seg)[:, None]
+    return idx.index_select(0, near), s.index_select(0, near), tangent
 
 
 FloatArray = npt.NDArray[np.float64]
@@ -187,24 +190,71 @@ def idm_rollout(
     :returns: (B, K) float64 distance [m] at times ``(k + 1) * dt``, on ``gap0``'s device.
     """
     v_des = desired_speed(cfg, speed)
-    rows = torch.stack([gap0, v_lead], dim=1).to(torch.float64)
-    unique, inverse = torch.unique(rows, dim=0, return_inverse=True)
-    if unique.device.type not in HOST_ROLLOUT_DEVICES:
-        dist = rollout_tensors(unique[:, 0], unique[:, 1], speed, v_des, cfg)
-    elif unique.shape[0] <= SCALAR_ROWS:
-        floats = [rollout_floats(g, vl, speed, v_des, cfg) for g, vl in unique.tolist()]
+    if gap0.device.type not in HOST_ROLLOUT_DEVICES:
+        rows = torch.stack([gap0, v_lead], dim=1).to(torch.float64)
+        unique, inverse = torch.unique(rows, dim=0, return_inverse=True)
+        return rollout_tensors(unique[:, 0], unique[:, 1], speed, v_des, cfg)[inverse]
+    unique, inverse = distinct_rows(gap0.to(torch.float64), v_lead.to(torch.float64))
+    if len(unique) <= SCALAR_ROWS:
+        floats = [rollout_floats(g, vl, speed, v_des, cfg) for g, vl in unique]
         dist = torch.tensor(floats, dtype=torch.float64)
     else:
-        host = unique.numpy()
+        host = np.array(unique, dtype=np.float64)
         dist = torch.from_numpy(rollout_arrays(host[:, 0], host[:, 1], speed, v_des, cfg))
     return dist[inverse]
+
+
+def distinct_rows(
+    a: torch.Tensor, b: torch.Tensor
+) -> tuple[list[tuple[float, float]], torch.Tensor]:
+    """The distinct ``(a, b)`` pairs of two (B,) host tensors, ascending as
+    ``torch.unique(dim=0)`` sorts them, and each row's position among them.
+
+    A dict over the rows' numbers costs a tenth of ``torch.unique(dim=0)`` (~0.3 ms) at
+    batch sizes of a tick; the order is the same, so the rollouts see the same arrays.
+    """
+    rows = list(zip(a.tolist(), b.tolist(), strict=True))
+    unique = sorted(set(rows))
+    rank = {row: i for i, row in enumerate(unique)}
+    return unique, torch.tensor([rank[row] for row in rows], dtype=torch.int64)
 
 
 def along_path(path: torch.Tensor, path_step: float, dist: torch.Tensor) -> torch.Tensor:
     """Positions at arclengths ``dist`` (any shape) on a uniformly spaced path, (..., 2)."""
     seg = torch.floor(dist / path_step).clamp(0, path.shape[0] - 2).to(torch.int64)
     frac = (dist / path_step - seg.to(dist.dtype))[..., None]
-    return path[seg] + frac * (path[seg + 1] - path[seg])
+    # index_select: tensor indexing costs several times as much
+    flat = seg.reshape(-1)
+    start = path.index_select(0, flat).view(*seg.shape, 2)
+    end = path.index_select(0, flat + 1).view(*seg.shape, 2)
+    return start + frac * (end - start)
+
+
+def nearest_kept(
+    s: torch.Tensor, rows: torch.Tensor, slots: torch.Tensor, n_rows: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per batch row, the nearest corridor point it keeps: (B,) its ``s`` (inf if none)
+    and (B,) its index (arbitrary if none).
+
+    Row ``rows[k]`` removes point ``slots[k]`` (each pair once). The same as the minimum
+    (first minimal index) of ``where(removed, inf, s)`` along the points, without that
+    dense (B, C) matrix (the planner's costliest tensors): in (s, index) order a row
+    keeps the first point whose rank it does not remove, and that rank is how many of
+    its removed ranks, sorted, equal their position (ranks 0, 1, ... in a run).
+    """
+    n, dev = s.shape[0], s.device
+    order = torch.argsort(s, stable=True)
+    rank = torch.empty_like(order).index_copy_(0, order, torch.arange(n, device=dev))
+    key, _ = torch.sort(rows * n + rank.index_select(0, slots))
+    row, removed_rank = key // n, key % n
+    count = torch.bincount(rows, minlength=n_rows)
+    start = torch.cumsum(count, 0) - count
+    position = torch.arange(len(key), device=dev) - start.index_select(0, row)
+    run = (removed_rank == position).to(torch.int64)
+    first = torch.zeros(n_rows, dtype=torch.int64, device=dev).index_add_(0, row, run)
+    nearest = order.index_select(0, first.clamp(max=n - 1))
+    s_min = torch.where(first < n, s.index_select(0, nearest), math.inf)
+    return s_min, nearest
 
 
 class IdmPlanner:
@@ -221,24 +271,25 @@ class IdmPlanner:
         if len(idx) == 0:
             inf = torch.full((batch.size,), math.inf, dtype=batch.path.dtype, device=dev)
             return inf, torch.zeros_like(inf)
+        # Gathers by index_select: tensor indexing costs several times as much.
         slot = torch.full((batch.points.shape[0],), -1, dtype=torch.int64, device=dev)
-        slot[idx] = torch.arange(len(idx), device=dev)
-        pair_slot = slot[batch.member_point]
-        sel = pair_slot >= 0
-        c_slot, c_obj = pair_slot[sel], batch.member_object[sel]
+        slot.index_copy_(0, idx, torch.arange(len(idx), device=dev))
+        pair_slot = slot.index_select(0, batch.member_point)
+        sel = torch.nonzero(pair_slot >= 0).flatten()
+        c_slot = pair_slot.index_select(0, sel)
+        c_obj = batch.member_object.index_select(0, sel)
         # Owner: the lowest-index object whose grown box holds the point.
         owner = torch.full((len(idx),), n_obj, dtype=torch.int64, device=dev)
         owner = owner.scatter_reduce(0, c_slot, c_obj, reduce="amin")
-        removed = torch.zeros((batch.size, len(idx)), dtype=torch.bool, device=dev)
-        rows = batch.row_of_object()[c_obj]
-        hit = rows >= 0
-        removed[rows[hit], c_slot[hit]] = True
-        s_kept = torch.where(removed, torch.full_like(s, math.inf)[None], s[None])
-        nearest = torch.argmin(s_kept, dim=1)
-        s_min = s_kept.gather(1, nearest[:, None]).squeeze(1)
+        rows = batch.row_of_object().index_select(0, c_obj)
+        hit = torch.nonzero(rows >= 0).flatten()
+        s_min, nearest = nearest_kept(
+            s, rows.index_select(0, hit), c_slot.index_select(0, hit), batch.size
+        )
         static = torch.zeros((1, 2), dtype=batch.velocities.dtype, device=dev)
         vel = torch.cat([batch.velocities, static], 0)  # row M: no owner, static
-        v_lead = (vel[owner[nearest]] * tangent[nearest]).sum(1).clamp(min=0.0)
+        lead_vel = vel.index_select(0, owner.index_select(0, nearest))
+        v_lead = (lead_vel * tangent.index_select(0, nearest)).sum(1).clamp(min=0.0)
         return s_min - 0.5 * cfg.ego_length, torch.where(s_min.isinf(), 0.0, v_lead)
 
     def plan(self, batch: ObservationBatch) -> torch.Tensor:
