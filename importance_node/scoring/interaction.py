@@ -105,6 +105,17 @@ def footprint_index(gap: torch.Tensor, static: torch.Tensor, cfg: EstimatorConfi
     return torch.where(close, ar, n_k).amin(-1)
 
 
+def first_true(mask: torch.Tensor, none: int) -> torch.Tensor:
+    """Index of the first True along the last dim of ``mask``, ``none`` where there is none.
+
+    The same as ``where(mask, arange(K), none).amin(-1)``, a third of its cost: torch's max
+    along a dim returns the first maximal index, and its min over a short trailing dim of
+    integers is slow.
+    """
+    hit, index = mask.max(dim=-1)
+    return torch.where(hit, index, none)
+
+
 def interaction_raw(
     single: torch.Tensor, times: torch.Tensor, cfg: EstimatorConfig
 ) -> torch.Tensor:
@@ -221,8 +232,7 @@ def footprints(
         return Footprints(single, None)
     margin_p = torch.where(static.reshape(-1).index_select(0, rows), pc.static_gap,
                            pc.moving_gap)  # fmt: skip
-    ar = torch.arange(n_k, device=gap.device)
-    first = torch.where(gap < margin_p[:, None], ar, n_k).amin(1)
+    first = first_true(gap < margin_p[:, None], n_k)
     index = torch.full((n_obj * n_ov * n_ev,), n_k, dtype=torch.int64, device=gap.device)
     index.scatter_(0, rows * n_ev + ego_of, first)
     return Footprints(single, index.view(n_obj, n_ov, n_ev))
