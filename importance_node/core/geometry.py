@@ -166,10 +166,12 @@ def box_membership(
     # Keep the grid below 128 x 128 so cell keys fit int16 (radix sort).
     size = max(cell, float((hi - lo).max()) / 127.0)
     nx, ny = (np.floor((hi - lo) / size).astype(np.int64) + 1).tolist()
-    ij = np.floor((points[inside, :2] - lo) / size).astype(np.int64)
-    np.clip(ij[:, 0], 0, nx - 1, out=ij[:, 0])
-    np.clip(ij[:, 1], 0, ny - 1, out=ij[:, 1])
-    key = (ij[:, 0] * ny + ij[:, 1]).astype(np.int16)
+    # Per axis with take (a fancy row-and-column index costs three times as much).
+    i = np.floor((x.take(inside) - lo[0]) / size).astype(np.int64)
+    j = np.floor((y.take(inside) - lo[1]) / size).astype(np.int64)
+    np.clip(i, 0, nx - 1, out=i)
+    np.clip(j, 0, ny - 1, out=j)
+    key = (i * ny + j).astype(np.int16)
     order = inside[np.argsort(key, kind="stable")]
     bounds = np.concatenate([[0], np.cumsum(np.bincount(key, minlength=nx * ny))])
     top = [nx - 1, ny - 1]
