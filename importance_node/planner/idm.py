@@ -23,6 +23,12 @@ from importance_node.planner.base import ObservationBatch
 from importance_node.planner.segments import nearest_segment
 from importance_node.planner.yielding import with_foes
 
+# Devices whose memory is the host's: there a rollout runs on host numbers, since a tensor
+# op costs microseconds of overhead and a rollout is ~100 substeps of ~15 tiny ops
+# (measured on the CPU: 20 leaders 1.3 ms as numpy arrays, 4.5 ms as tensors), and the
+# corridor's first scan over every point is numpy's (no copy: the tensor is the array).
+HOST_ROLLOUT_DEVICES = ("cpu",)
+
 
 def path_length(cfg: PlannerConfig, speed: float) -> float:
     """[m] path length that covers the corridor and the fastest reachable plan."""
@@ -46,8 +52,13 @@ def corridor_points(
     lo = path[: n_seg + 1].amin(0) - half
     hi = path[: n_seg + 1].amax(0) + half
     # Most selective test first (lateral band), the rest on the survivors only.
-    y = points[:, 1]
-    idx = torch.nonzero((y >= lo[1]) & (y <= hi[1])).flatten()
+    if points.device.type in HOST_ROLLOUT_DEVICES:  # numpy: 60 % of torch's time
+        y_host = points.numpy()[:, 1]
+        band = (y_host >= float(lo[1])) & (y_host <= float(hi[1]))
+        idx = torch.from_numpy(np.flatnonzero(band))
+    else:
+        y = points[:, 1]
+        idx = torch.nonzero((y >= lo[1]) & (y <= hi[1])).flatten()
     # Gathers by index_select: tensor indexing costs several times as much.
     p = points.index_select(0, idx)
     x, y, z = p[:, 0], p[:, 1], p[:, 2]
@@ -167,11 +178,7 @@ def rollout_tensors(
     return torch.stack(out, dim=1)
 
 
-# Devices whose memory is the host's: there a rollout runs on host numbers, since a tensor
-# op costs microseconds of overhead and a rollout is ~100 substeps of ~15 tiny ops
-# (measured on the CPU: 20 leaders 1.3 ms as numpy arrays, 4.5 ms as tensors). Up to
-# SCALAR_ROWS distinct leaders it uses Python floats, cheaper still.
-HOST_ROLLOUT_DEVICES = ("cpu",)
+# Up to SCALAR_ROWS distinct leaders a host rollout uses Python floats, cheaper still.
 SCALAR_ROWS = 8
 
 
@@ -238,22 +245,22 @@ def nearest_kept(
 
     Row ``rows[k]`` removes point ``slots[k]`` (each pair once). The same as the minimum
     (first minimal index) of ``where(removed, inf, s)`` along the points, without that
-    dense (B, C) matrix (the planner's costliest tensors): in (s, index) order a row
-    keeps the first point whose rank it does not remove, and that rank is how many of
-    its removed ranks, sorted, equal their position (ranks 0, 1, ... in a run).
+    dense (B, C) matrix (the planner's costliest tensors): a row that keeps the nearest
+    point of all has it; only the rows that remove it (its owners' rows, a few) search
+    their own points.
     """
     n, dev = s.shape[0], s.device
-    order = torch.argsort(s, stable=True)
-    rank = torch.empty_like(order).index_copy_(0, order, torch.arange(n, device=dev))
-    key, _ = torch.sort(rows * n + rank.index_select(0, slots))
-    row, removed_rank = key // n, key % n
-    count = torch.bincount(rows, minlength=n_rows)
-    start = torch.cumsum(count, 0) - count
-    position = torch.arange(len(key), device=dev) - start.index_select(0, row)
-    run = (removed_rank == position).to(torch.int64)
-    first = torch.zeros(n_rows, dtype=torch.int64, device=dev).index_add_(0, row, run)
-    nearest = order.index_select(0, first.clamp(max=n - 1))
-    s_min = torch.where(first < n, s.index_select(0, nearest), math.inf)
+    best_s, best = torch.min(s, dim=0)
+    blind = rows.index_select(0, torch.nonzero(slots == best).flatten())  # distinct rows
+    own_row = torch.full((n_rows,), -1, dtype=torch.int64, device=dev)
+    own_row.index_copy_(0, blind, torch.arange(len(blind), device=dev))
+    r = own_row.index_select(0, rows)
+    sel = torch.nonzero(r >= 0).flatten()
+    removed = torch.zeros(len(blind) * n, dtype=torch.bool, device=dev)
+    removed.index_fill_(0, r.index_select(0, sel) * n + slots.index_select(0, sel), True)
+    own_s, own = torch.where(removed.view(-1, n), math.inf, s[None]).min(dim=1)
+    s_min = best_s.expand(n_rows).clone().index_copy_(0, blind, own_s)
+    nearest = best.expand(n_rows).clone().index_copy_(0, blind, own)
     return s_min, nearest
 
 
