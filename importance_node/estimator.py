@@ -137,11 +137,10 @@ class ImportanceEstimator:
             self.histories.reset()
         self.histories.update(tick.stamp_ns, ids, ego_to_world(clean.boxes[valid, XY], pose))
         vel = clean.velocities[valid].copy()
-        for j, oid in enumerate(ids):
-            if np.isnan(vel[j]).any():
-                world = self.histories.velocity(oid)
-                if world is not None:
-                    vel[j] = rotate_to_ego(world[None], float(pose[PoseIndex.YAW]))[0]
+        for j in np.flatnonzero(np.isnan(vel).any(axis=1)).tolist():  # the unknown ones
+            world = self.histories.velocity(ids[j])
+            if world is not None:
+                vel[j] = rotate_to_ego(world[None], float(pose[PoseIndex.YAW]))[0]
         known: BoolArray = np.asarray(~np.isnan(vel).any(axis=1), dtype=bool)
         if (~known).any():
             clean.diagnostics.append(

@@ -147,8 +147,11 @@ def removal_scores(
     cf_plans = torch.full(
         (n_obj, *plans.shape[1:]), float("nan"), dtype=plans.dtype, device=plans.device
     )
-    raw[visible] = dev[rows[visible] - 1]
-    cf_plans[visible] = plans[rows[visible]]
+    # index_select / index_copy_: tensor indexing costs several times as much
+    vis = torch.nonzero(visible).flatten()
+    vis_rows = rows.index_select(0, vis)
+    raw.index_copy_(0, vis, dev.index_select(0, vis_rows - 1))
+    cf_plans.index_copy_(0, vis, plans.index_select(0, vis_rows))
     return raw, cf_plans
 
 
@@ -208,11 +211,13 @@ def score_batched(
         idx, ov, ev, name_o, name_e = picked
         index = torch.where(usable, idx, -1)
         o_table, e_table = t["object_codes"], t["ego_codes"]
-        o_code, e_code, c_o, c_e = o_table[ov], e_table[ev], o_table[name_o], e_table[name_e]
+        o_code, e_code = o_table.index_select(0, ov), e_table.index_select(0, ev)
+        c_o, c_e = o_table.index_select(0, name_o), e_table.index_select(0, name_e)
         hit = (index >= 0) & (index < n_k)
         rows = torch.arange(n_obj, device=device)
-        o_traj = torch.where(hit[:, None, None], objs[rows, ov], nan_traj)
-        e_traj = torch.where(hit[:, None, None], egos[ev], nan_traj)
+        picked_obj = objs.reshape(-1, n_k, 2).index_select(0, rows * objs.shape[1] + ov)
+        o_traj = torch.where(hit[:, None, None], picked_obj, nan_traj)
+        e_traj = torch.where(hit[:, None, None], egos.index_select(0, ev), nan_traj)
     results = {
         "plan": plan,
         "removal_raw": raw,
