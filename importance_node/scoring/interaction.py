@@ -42,11 +42,12 @@ def directions(traj: torch.Tensor, start: torch.Tensor, fallback: torch.Tensor) 
     step = traj - prev
     norm = torch.linalg.vector_norm(step, dim=-1)
     unit = step / norm.clamp(min=1e-9)[..., None]
-    # Carry the last valid heading forward (a stop keeps its heading).
+    # Carry the last valid heading forward (a stop keeps its heading), the fallback before
+    # any: it is entry 0 of the headings gathered from, so one gather picks either.
     ar = torch.arange(traj.shape[-2], device=traj.device).expand_as(norm)
     last = torch.cummax(torch.where(norm > 1e-2, ar, -1), dim=-1).values
-    picked = unit.gather(-2, last.clamp(min=0)[..., None].expand_as(unit))
-    return torch.where((last >= 0)[..., None], picked, fallback[..., None, :])
+    choices = torch.cat([fallback[..., None, :], unit], dim=-2)
+    return choices.gather(-2, (last + 1)[..., None].expand_as(unit))
 
 
 def _sat_gap(
@@ -282,12 +283,15 @@ def queue_order(scene: ScoringInput, cfg: EstimatorConfig) -> npt.NDArray[np.int
     path, boxes = scene.path, scene.boxes
     if len(boxes) == 0 or len(path) < 2:
         return np.zeros(0, dtype=np.int64)
-    d = np.linalg.norm(boxes[:, None, :2] - path[None], axis=2)
+    # Norms as sqrt(x * x + y * y): what np.linalg.norm sums over two, at a sixth of its cost.
+    dx, dy = boxes[:, 0:1] - path[None, :, 0], boxes[:, 1:2] - path[None, :, 1]
+    d = np.sqrt(dx * dx + dy * dy)
     foot = np.argmin(d, axis=1)
     lateral = d[np.arange(len(boxes)), foot]
     s = foot * scene.path_step
     tangent = path[np.minimum(foot + 1, len(path) - 1)] - path[np.maximum(foot - 1, 0)]
-    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+    length = np.sqrt(tangent[:, 0] * tangent[:, 0] + tangent[:, 1] * tangent[:, 1])
+    tangent /= np.maximum(length[:, None], 1e-9)
     aligned = (tangent * scene.headings).sum(axis=1) > np.cos(np.pi / 4)
     pl = cfg.planner
     queued = (lateral < cfg.interaction.queue_lateral) & aligned

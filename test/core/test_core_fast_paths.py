@@ -7,13 +7,17 @@ many ties, so a speed change that alters any result fails here.
 
 import math
 
+import numpy as np
 import pytest
 import torch
 
-from importance_node.core.config import PerturbationConfig
+from importance_node.core.config import EstimatorConfig, PerturbationConfig
+from importance_node.core.types import TickInput
+from importance_node.core.validation import clean_tick
+from importance_node.estimator import ImportanceEstimator
 from importance_node.planner.idm import along_path, distinct_rows, nearest_kept
 from importance_node.planner.segments import nearest_segment
-from importance_node.scoring.interaction import first_true
+from importance_node.scoring.interaction import directions, first_true, queue_order
 from importance_node.scoring.perturbation import (
     LANE_LEFT,
     LANE_RIGHT,
@@ -26,6 +30,7 @@ from importance_node.scoring.perturbation import (
     pick_earliest,
     variant_codes,
 )
+from importance_node.testing.scenarios import random_tick
 
 
 def _gen(seed: int) -> torch.Generator:
@@ -194,3 +199,61 @@ def test_object_lane_changes_equal_one_side_at_a_time():
             plain = (pos[:, None] + lon[..., None] * heading[:, None]
                      + side * lat[..., None] * normal[:, None])  # fmt: skip
             assert torch.equal(trajs[:, v], plain)
+
+
+def _directions_plain(traj, start, fallback):
+    """The last valid heading by where(...) over a gather of the clamped index."""
+    prev = torch.cat([start[..., None, :], traj[..., :-1, :]], dim=-2)
+    step = traj - prev
+    norm = torch.linalg.vector_norm(step, dim=-1)
+    unit = step / norm.clamp(min=1e-9)[..., None]
+    ar = torch.arange(traj.shape[-2]).expand_as(norm)
+    last = torch.cummax(torch.where(norm > 1e-2, ar, -1), dim=-1).values
+    picked = unit.gather(-2, last.clamp(min=0)[..., None].expand_as(unit))
+    return torch.where((last >= 0)[..., None], picked, fallback[..., None, :])
+
+
+def test_directions_equal_the_masked_gather():
+    g = _gen(3)
+    steps = torch.randn(30, 5, 20, 2, generator=g) * (torch.rand(30, 5, 20, 1, generator=g) > 0.4)
+    traj = torch.cumsum(steps, dim=2)  # float32, as the footprint search runs
+    start = torch.randn(30, 5, 2, generator=g)
+    start[:10] = traj[:10, :, 0]  # no first step: the fallback holds until one comes
+    fallback = torch.nn.functional.normalize(torch.randn(30, 5, 2, generator=g), dim=-1)
+    assert torch.equal(directions(traj, start, fallback), _directions_plain(traj, start, fallback))
+
+
+def _queue_plain(scene, cfg):
+    """queue_order with np.linalg.norm (the form the explicit norms replaced)."""
+    path, boxes = scene.path, scene.boxes
+    d = np.linalg.norm(boxes[:, None, :2] - path[None], axis=2)
+    foot = np.argmin(d, axis=1)
+    lateral = d[np.arange(len(boxes)), foot]
+    s = foot * scene.path_step
+    tangent = path[np.minimum(foot + 1, len(path) - 1)] - path[np.maximum(foot - 1, 0)]
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+    aligned = (tangent * scene.headings).sum(axis=1) > np.cos(np.pi / 4)
+    pl = cfg.planner
+    queued = (lateral < cfg.interaction.queue_lateral) & aligned
+    queued &= (s > 0.5 * pl.ego_length) & (s < pl.range)
+    idx = np.flatnonzero(queued)
+    return idx[np.argsort(s[idx], kind="stable")]
+
+
+def test_queue_order_equals_the_linalg_norm_form():
+    cfg = EstimatorConfig()
+    estimator = ImportanceEstimator(cfg)
+    queues = 0
+    for seed in range(8):
+        tick = random_tick(seed, n_objects=40, n_points=2000)
+        if seed % 2:  # a curving route
+            x = np.linspace(-10.0, 90.0, 50)
+            route = np.stack([x, 0.004 * np.clip(x, 0.0, None) ** 2], 1)
+            tick = TickInput(tick.stamp_ns, tick.points, tick.ego, tick.objects, route=route)
+        clean = clean_tick(tick, cfg.input)
+        valid = [i for i, r in enumerate(clean.skipped) if r is None]
+        scene = estimator._scoring_input(tick, clean, valid)
+        expected = _queue_plain(scene, cfg)
+        assert np.array_equal(queue_order(scene, cfg), expected)
+        queues += len(expected) > 1
+    assert queues >= 3
