@@ -35,7 +35,7 @@ from importance_node.core.types import ImportanceResult, Objects, TickInput
 from importance_node.estimator import ImportanceEstimator
 from importance_node.testing import scenarios
 
-EXTRA = (
+EXTRA: tuple[dict[str, object], ...] = (
     {"removal.ground_points": True},
     {"removal.norm": "squared", "perturbation.hard_stop_index": 0},
     {"planner.keep_current_speed": False, "perturbation.index_weighting": False},
