@@ -159,7 +159,8 @@ def box_membership(
         return empty, empty
     aabb = box_aabb(boxes, margin)
     lo, hi = aabb[:, :2].min(0), aabb[:, 2:].max(0)
-    x, y = points[:, 0], points[:, 1]
+    # Contiguous columns: every scan and gather below reads one coordinate.
+    x, y, z = np.ascontiguousarray(points[:, :3].T)
     inside = np.nonzero((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]))[0]
     if len(inside) == 0:
         return empty, empty
@@ -186,9 +187,9 @@ def box_membership(
     obj = np.repeat(obj_of_run, lengths)
     # Contiguous per-axis arrays and tiny per-object tables keep the gathers cheap.
     c, s = np.cos(boxes[:, 6]).take(obj), np.sin(boxes[:, 6]).take(obj)
-    dx = points[:, 0].take(pt) - boxes[:, 0].take(obj)
-    dy = points[:, 1].take(pt) - boxes[:, 1].take(obj)
-    dz = points[:, 2].take(pt) - boxes[:, 2].take(obj)
+    dx = x.take(pt) - boxes[:, 0].take(obj)
+    dy = y.take(pt) - boxes[:, 1].take(obj)
+    dz = z.take(pt) - boxes[:, 2].take(obj)
     half = 0.5 * boxes[:, 3:6] + margin
     hit = np.abs(c * dx + s * dy) < half[:, 0].take(obj)
     hit &= np.abs(-s * dx + c * dy) < half[:, 1].take(obj)
