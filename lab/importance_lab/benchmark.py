@@ -45,6 +45,7 @@ class Case:
     p99_ms: float
     mean_ms: float
     cpu_p50_ms: float
+    cpu_p99_ms: float
     throughput_hz: float
 
 
@@ -91,6 +92,7 @@ def measure(
         p99_ms=float(np.percentile(w, 99)),
         mean_ms=float(w.mean()),
         cpu_p50_ms=float(np.percentile(np.array(cpu) * 1e3, 50)),
+        cpu_p99_ms=float(np.percentile(np.array(cpu) * 1e3, 99)),
         throughput_hz=float(1e3 / w.mean()),
     )
 
@@ -134,14 +136,15 @@ def format_table(cases: list[Case]) -> str:
     """A fixed-width table; the speed-up is reference p50 over batched p50."""
     ref = {(c.threads, c.objects, c.points): c for c in cases if c.implementation == "reference"}
     head = (f"{'impl':9} {'thr':>3} {'objs':>4} {'points':>7} {'p50 ms':>8} {'p99 ms':>8} "
-            f"{'cpu p50':>8} {'ticks/s':>8} {'speed-up':>8}")  # fmt: skip
+            f"{'cpu p50':>8} {'cpu p99':>8} {'ticks/s':>8} {'speed-up':>8}")  # fmt: skip
     lines = [head, "-" * len(head)]
     for c in cases:
         r = ref.get((c.threads, c.objects, c.points))
         up = f"{r.p50_ms / c.p50_ms:7.1f}x" if r and c.implementation == "batched" else ""
         lines.append(
             f"{c.implementation:9} {c.threads:>3} {c.objects:>4} {c.points:>7} "
-            f"{c.p50_ms:8.2f} {c.p99_ms:8.2f} {c.cpu_p50_ms:8.2f} {c.throughput_hz:8.1f} {up:>8}"
+            f"{c.p50_ms:8.2f} {c.p99_ms:8.2f} {c.cpu_p50_ms:8.2f} {c.cpu_p99_ms:8.2f} "
+            f"{c.throughput_hz:8.1f} {up:>8}"
         )
     return "\n".join(lines)
 

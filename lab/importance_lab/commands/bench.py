@@ -40,14 +40,18 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--points", type=_ints, default=FULL_POINTS, help="e.g. 30000,120000")
     parser.add_argument("--threads", type=_ints, default=None,
                         help="torch thread counts (default: 1 and all cores)")  # fmt: skip
-    parser.add_argument("--repeats", type=int, default=50, help="timed ticks per batched case")
+    parser.add_argument(
+        "--repeats", type=int, default=None,
+        help="timed ticks per batched case (default 50; 100 with --quick)",
+    )  # fmt: skip
     parser.add_argument("--reference-repeats", type=int, default=5,
                         help="timed ticks per reference case")  # fmt: skip
     parser.add_argument("--no-reference", action="store_true", help="skip the reference")
     parser.add_argument(
         "--quick",
         action="store_true",
-        help="8 and 64 objects, 30k and 120k points, 1 thread, few repeats",
+        help="8 and 64 objects, 30k and 120k points, 1 thread, 100 timed ticks per "
+        "batched case (p99 is then not just the slowest tick), 2 per reference case",
     )
     parser.add_argument(
         "--params-file",
@@ -102,13 +106,14 @@ def run(args: argparse.Namespace) -> int:
     objects, points, repeats, ref_repeats = (
         args.objects,
         args.points,
-        args.repeats,
+        50 if args.repeats is None else args.repeats,
         args.reference_repeats,
     )
     threads = args.threads or (1, all_cores())
     if args.quick:
         objects, points, threads = (8, 64), (30_000, 120_000), args.threads or (1,)
-        repeats, ref_repeats = min(repeats, 10), min(ref_repeats, 2)
+        repeats = 100 if args.repeats is None else args.repeats
+        ref_repeats = min(ref_repeats, 2)
     if repeats < 1 or ref_repeats < 1 or 0 in threads:
         print("repeats and threads must be >= 1", file=sys.stderr)
         return 2
