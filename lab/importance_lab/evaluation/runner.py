@@ -9,6 +9,8 @@ stay comparable), never silently.
 
 from __future__ import annotations
 
+import multiprocessing
+import multiprocessing.context
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -125,6 +127,16 @@ def _one_thread() -> None:
     torch.set_num_threads(1)
 
 
+def _worker_context() -> multiprocessing.context.BaseContext:
+    """Workers forked from a server that imported this module and nothing else: forking
+    the caller itself copies its threads' locks (``make demo`` runs a DDS player, the HUD's
+    browser and ROS threads meanwhile), and a worker then waited forever on an import lock
+    a thread held at the fork."""
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([__name__])
+    return context
+
+
 def run_jobs(
     jobs: list[Job],
     workers: int = 1,
@@ -143,7 +155,9 @@ def run_jobs(
             outcomes[i] = func(job)
             _progress(stream, i + 1, len(jobs), outcomes[i])
     else:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_one_thread) as pool:
+        with ProcessPoolExecutor(
+            max_workers=workers, initializer=_one_thread, mp_context=_worker_context()
+        ) as pool:
             futures = {pool.submit(func, job): i for i, job in enumerate(jobs)}
             for future in as_completed(futures):
                 i = futures[future]
