@@ -68,6 +68,14 @@ class SavedState:
     objects: dict[str, SceneObject]
 
 
+def comparable(path: Path) -> bytes:
+    """A bundle file's content for comparing two generations: the bytes, and for the state
+    its XML without the default RNG's draw count (it depends on the process' history)."""
+    if path.name != "state.xml.gz":
+        return path.read_bytes()
+    return re.sub(rb'(<rngState default=")\d+"', rb'\1"', gzip.decompress(path.read_bytes()))
+
+
 def bundle_path(folder: Path, scene: str) -> Path:
     """``<folder>/<scene>.sumo``: the saved state of ``scene``."""
     return Path(folder) / f"{scene}{SUFFIX}"

@@ -12,9 +12,7 @@ folders (docs/ray.md).
 from __future__ import annotations
 
 import contextlib
-import gzip
 import os
-import re
 import secrets
 import shutil
 import signal
@@ -27,6 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+
+from importance_lab.scenes.sumo_state import comparable
 
 pytestmark = pytest.mark.slow
 
@@ -220,18 +220,8 @@ def local_scenes(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _tree(folder: Path) -> dict[str, bytes]:
     return {
-        str(p.relative_to(folder)): _comparable(p)
-        for p in sorted(folder.rglob("*"))
-        if p.is_file()
+        str(p.relative_to(folder)): comparable(p) for p in sorted(folder.rglob("*")) if p.is_file()
     }
-
-
-def _comparable(path: Path) -> bytes:
-    """The file's bytes; of a saved SUMO state without the default RNG's draw count, which
-    libsumo keeps counting across the simulations of one process (a worker's history)."""
-    if path.name != "state.xml.gz":
-        return path.read_bytes()
-    return re.sub(rb'(<rngState default=")\d+"', rb'\1"', gzip.decompress(path.read_bytes()))
 
 
 def _client_logs(cluster: Cluster) -> str:

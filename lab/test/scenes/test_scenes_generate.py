@@ -27,7 +27,7 @@ from importance_lab.scenes.lidar import LidarConfig
 from importance_lab.scenes.network import NetworkError, NetworkOptions
 from importance_lab.scenes.relabel import relabel
 from importance_lab.scenes.sim import SceneError
-from importance_lab.scenes.sumo_state import bundle_path, load_bundle
+from importance_lab.scenes.sumo_state import bundle_path, comparable, load_bundle
 from importance_lab.watch_only.world import World
 from importance_node.typestore import typestore
 
@@ -318,14 +318,15 @@ def test_network_too_small_for_the_ego_route_clear_error_no_bag(tmp_path):
 
 
 def test_the_saved_state_restores_the_annotation_frame(scenes, tmp_path):
-    """``<scene>.sumo``: the same bytes from both runs; SUMO restarted from it holds every
+    """``<scene>.sumo``: the same bytes from both runs (but for the RNG draw count, which
+    depends on what this process simulated before); SUMO restarted from it holds every
     object of the bag's last object list where the bag has it (importance watch-only)."""
     (a, records), (b, _) = scenes
     name = records[0].scene
     files = sorted(p.name for p in bundle_path(a, name).iterdir())
     assert files == sorted(p.name for p in bundle_path(b, name).iterdir())
     for f in files:
-        assert (bundle_path(a, name) / f).read_bytes() == (bundle_path(b, name) / f).read_bytes()
+        assert comparable(bundle_path(a, name) / f) == comparable(bundle_path(b, name) / f)
     saved = load_bundle(a, name, tmp_path)
     assert saved.stamp_ns == records[0].annotation_stamp_ns
     with AnyReader([a / name], default_typestore=typestore()) as reader:
