@@ -154,7 +154,6 @@ class TickGc:
         self.watch = watch
         self.full_after_idle_s = full_after_idle_s
         self.thresholds = gc.get_threshold()
-        self.ticks = 0
         self._ticked_since_sweep = False
         self._holding = False
 
@@ -185,12 +184,12 @@ class TickGc:
         limit = self.thresholds[0]
         return limit > 0 and gc.get_count()[0] >= limit
 
-    def collect_young(self, place: str = "between") -> int | None:
+    def collect_young(self) -> int | None:
         """Collect the young generation if due and promote its survivors; returns 0 when
         it ran, None otherwise."""
         if not self.due():
             return None
-        self.watch.at(place)
+        self.watch.at("between")
         try:
             gc.collect(0)
             gc.freeze()
@@ -200,7 +199,6 @@ class TickGc:
 
     def between_ticks(self) -> int | None:
         """After a published tick: :meth:`collect_young`."""
-        self.ticks += 1
         self._ticked_since_sweep = True
         return self.collect_young()
 

@@ -26,6 +26,7 @@ rejects the whole list).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import struct
@@ -34,9 +35,9 @@ from types import SimpleNamespace
 import numpy as np
 
 from importance_node.core.types import InvalidInputError, ObjectClass
-from msg_adapters.detections.base import FramedObjects
+from msg_adapters.detections.base import FramedObjects, RejectedObjectError
 from msg_adapters.detections.derived_objects import ADAPTER as GENERIC
-from msg_adapters.detections.derived_objects import CLASSIFICATION, _convert_object
+from msg_adapters.detections.derived_objects import CLASSIFICATION, _convert_object, _size
 
 LAYOUT: dict[str, dict[str, str]] = {
     "derived_object_msgs/ObjectArray": {
@@ -155,14 +156,13 @@ def _object(reader: _Reader, out: _Parsed) -> None:
 
 
 def _sizes(types: list[int], dimensions: list[tuple[float, ...]]) -> tuple[np.ndarray, np.ndarray]:
-    """Full (length, width, height) per object as ``_size`` reads them, and which are valid."""
+    """Full (length, width, height) per object, by the generic adapter's ``_size``, and
+    which shapes it accepts."""
     sizes = np.zeros((len(types), 3))
     valid = np.zeros(len(types), dtype=bool)
     for i, (kind, dims) in enumerate(zip(types, dimensions, strict=True)):
-        if kind == 1 and len(dims) >= 3:  # BOX
-            sizes[i], valid[i] = dims[:3], True
-        elif kind == 3 and len(dims) >= 2:  # CYLINDER [height, radius]
-            sizes[i], valid[i] = (2.0 * dims[1], 2.0 * dims[1], dims[0]), True
+        with contextlib.suppress(RejectedObjectError):  # worded by _rejections later
+            sizes[i], valid[i] = _size(SimpleNamespace(type=kind, dimensions=dims)), True
     return sizes, valid
 
 
