@@ -31,6 +31,7 @@
     require_objects: true  # skip a sweep that has no objects message in tolerance
     publish_markers: true  # publish ~/markers
     diagnostics_period: 1.0  # [s] period of /diagnostics
+    hold_heap: true  # keep freed C heap memory mapped for the next tick (read-only)
     # estimator preset over the defaults and the calibration (read-only):
     # '' = the shipped estimator, 'paper' = the paper's method
     preset: ""

@@ -81,6 +81,11 @@ NODE_PARAMETERS: dict[str, Spec] = {
     "require_objects": Spec(True, "skip a sweep that has no objects message in tolerance"),
     "publish_markers": Spec(True, "publish ~/markers"),
     "diagnostics_period": Spec(1.0, "[s] period of /diagnostics"),
+    "hold_heap": Spec(
+        True,
+        "keep freed C heap memory mapped for the next tick (glibc; importance_node.heap)",
+        True,
+    ),
     "preset": Spec(
         "",
         "estimator preset over the defaults and the calibration: '' = the shipped "
@@ -255,6 +260,7 @@ def node_settings(values: Mapping[str, Any]) -> NodeSettings:
         require_objects=bool(values["require_objects"]),
         publish_markers=bool(values["publish_markers"]),
         diagnostics_period_s=float(values["diagnostics_period"]),
+        hold_heap=bool(values["hold_heap"]),
     )
 
 

@@ -43,3 +43,4 @@ class NodeSettings:
     require_objects: bool
     publish_markers: bool
     diagnostics_period_s: float
+    hold_heap: bool = True

@@ -53,6 +53,7 @@ class TickStats:
         default_factory=lambda: {s: _window() for s in STAGES}
     )
     cpu_ms: collections.deque[float] = field(default_factory=_window)  # tick thread CPU
+    page_faults: collections.deque[float] = field(default_factory=_window)  # tick thread, minor
     notes: str = ""
     stale: str = ""
 
@@ -139,6 +140,8 @@ def tick_status(
         # CPU of the tick thread from taking the sweep to publishing (the stages above are
         # wall time: they include waiting for the CPU and the GIL).
         "tick_cpu_ms": summary(stats.cpu_ms),
+        # Minor page faults of the tick thread per tick: ~0 while the heap holds (heap.py).
+        "tick_page_faults": summary(stats.page_faults),
         "last_notes": stats.notes,
         "last_reset": tally.last_reset,
         **(extra or {}),

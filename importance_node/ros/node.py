@@ -54,7 +54,15 @@ from importance_node.ros.diagnostics import (
 from importance_node.ros.graph import PeerCheck, drop_event_handlers
 from importance_node.ros.parameters import declare_all
 from importance_node.ros.raw import RawMessage, decoded
-from importance_node.ros.runtime import GcWatch, TickGc, name_thread, settle_heap
+from importance_node.ros.runtime import (
+    GcWatch,
+    HeapPolicy,
+    TickGc,
+    hold_heap,
+    name_thread,
+    settle_heap,
+    thread_page_faults,
+)
 from importance_node.ros.warmup import warmed_up
 from msg_adapters.assembly import AssemblyRules, InputStats, Synced, TickAssembler, assemble
 from msg_adapters.detections import get_adapter
@@ -79,6 +87,8 @@ class EstimatorNode(Node):
         super().__init__(node_name, **kwargs)
         self._values = declare_all(self)
         self._settings = node_settings(self._values)
+        # Before the warm-up: its ticks then leave the heap mapped for the live ones.
+        self._heap = hold_heap() if self._settings.hold_heap else HeapPolicy(False, "off")
         self._estimator = warmed_up(ImportanceEstimator(estimator_config(self._values)))
         self._next_estimator: ImportanceEstimator | None = None
         self._lock = threading.Condition()
@@ -292,7 +302,7 @@ class EstimatorNode(Node):
 
     def _tick(self, synced: Synced, settings: Any) -> None:
         stages = {"decode": synced.sweep.decode_ms}
-        cpu_start = time.thread_time()
+        cpu_start, faults_start = time.thread_time(), thread_page_faults()
         clock = time.perf_counter()
         stages["wait"] = (self._now_s() - synced.sweep.arrival_s) * 1e3
         try:
@@ -332,6 +342,7 @@ class EstimatorNode(Node):
             publisher.publish(msg)
         stages["publish"] = (time.perf_counter() - clock) * 1e3
         cpu_ms = (time.thread_time() - cpu_start) * 1e3
+        faults = thread_page_faults() - faults_start
         now_ros = self.get_clock().now().nanoseconds
         with self._lock:
             self._markers_shown = self._markers_shown or markers
@@ -345,6 +356,7 @@ class EstimatorNode(Node):
             for name, value in stages.items():
                 t.stages_ms[name].append(value)
             t.cpu_ms.append(cpu_ms)
+            t.page_faults.append(faults)
             t.notes = "; ".join((*prepared.notes, *result.diagnostics))[:500]
 
     def _fail(self, synced: Synced, reason: str) -> None:
@@ -416,7 +428,8 @@ class EstimatorNode(Node):
             ]
             peers = {"peer_mismatches": "; ".join(self._peer_problems) or "none"}
             statuses.append(tick_status(self._ticks, self._assembler.tally, prefix,
-                                        {**self._gc.values(), **peers}))  # fmt: skip
+                                        {**self._gc.values(), **peers,
+                                         "heap": self._heap.text}))  # fmt: skip
             self._last_diagnostics = now
         array = diagnostic_array(statuses)
         array.header.stamp = self.get_clock().now().to_msg()

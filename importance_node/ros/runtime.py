@@ -4,6 +4,9 @@
   start-up; :class:`TickGc` runs it from the tick thread between ticks (automatic
   collection off); :class:`GcWatch` logs every collection with its sweep, generation,
   pause and place, for ``/diagnostics`` (``gc_log``).
+* The C heap (:mod:`importance_node.heap`): :func:`hold_heap` before the warm-up keeps
+  freed memory mapped, so a tick does not fault in again the pages the last one freed;
+  :func:`thread_page_faults` counts them per tick (``tick_page_faults``).
 * :func:`name_thread` sets the OS name of the calling thread (Linux), so ``top -H``,
   ``py-spy`` and ``importance bench --live`` tell the tick thread from the executor.
 """
@@ -15,8 +18,18 @@ import ctypes.util
 import sys
 
 from importance_node.collector import Collection, GcWatch, TickGc, settle_heap
+from importance_node.heap import HeapPolicy, hold_heap, thread_page_faults
 
-__all__ = ["Collection", "GcWatch", "TickGc", "name_thread", "settle_heap"]
+__all__ = [
+    "Collection",
+    "GcWatch",
+    "HeapPolicy",
+    "TickGc",
+    "hold_heap",
+    "name_thread",
+    "settle_heap",
+    "thread_page_faults",
+]
 
 _PR_SET_NAME = 15  # linux/prctl.h
 

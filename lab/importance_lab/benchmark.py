@@ -8,7 +8,8 @@ time is reported beside it because shared machines inflate wall time.
 
 The garbage collector runs as in the node (:class:`importance_node.collector.TickGc`):
 the heap frozen after the warm-up ticks, then collections between the timed ticks only,
-so a tick's time is the estimator's, not a collection that falls due inside it.
+so a tick's time is the estimator's, not a collection that falls due inside it. The C
+heap is held as in the node (:func:`importance_node.heap.hold_heap`).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import torch
 from importance_node.collector import GcWatch, TickGc, settle_heap
 from importance_node.core.config import EstimatorConfig, preset_config
 from importance_node.estimator import ImportanceEstimator
+from importance_node.heap import hold_heap
 from importance_node.testing.reference import ReferenceEstimator
 from importance_node.testing.scenarios import random_tick
 
@@ -61,6 +63,7 @@ def measure(
 ) -> Case:
     """Time ``repeats`` ticks of one implementation with ``threads`` torch threads."""
     torch.set_num_threads(threads)
+    hold_heap()  # as the node does before its warm-up
     ticks = [random_tick(1000 + s, n_objects=objects, n_points=points) for s in range(scenes)]
     cls = ReferenceEstimator if implementation == "reference" else ImportanceEstimator
     base = config or preset_config("paper")  # what the reference implements

@@ -158,6 +158,8 @@ def _node_view(probe: Probe, sweeps: Sequence[int] = ()) -> dict[str, Any]:
         "stages_ms": stages,
         "tick_latency_ms": parse_summary(tick.get("tick_latency_ms")),
         "tick_cpu_ms": parse_summary(tick.get("tick_cpu_ms")),
+        "tick_page_faults": parse_summary(tick.get("tick_page_faults")),
+        "heap": tick.get("heap"),
         "gc": _gc_view(tick, sweeps),
         "node": {
             k: lidar.get(k) for k in (*NODE_KEYS, "missing_by_stamp", "nonfinite_points_dropped")
@@ -181,11 +183,12 @@ def pin_threads(pid: int, cpu: int) -> None:
             continue
 
 
-def thread_cpu_seconds(pid: int) -> dict[str, float]:
-    """CPU time [s] of a process' threads so far, by role: ``executor`` (the main thread),
-    ``tick`` (the thread the node names so), ``dds`` (Fast DDS' ``dds.*`` threads) and
-    ``other`` (Linux /proc)."""
-    out = dict.fromkeys(("executor", "tick", "dds", "other"), 0.0)
+def thread_counters(pid: int) -> dict[str, dict[str, float]]:
+    """CPU time [s] and minor page faults of a process' threads so far, by role:
+    ``executor`` (the main thread), ``tick`` (the thread the node names so), ``dds`` (Fast
+    DDS' ``dds.*`` threads) and ``other`` (Linux /proc)."""
+    cpu = dict.fromkeys(("executor", "tick", "dds", "other"), 0.0)
+    faults = dict.fromkeys(cpu, 0.0)
     for task in Path(f"/proc/{pid}/task").iterdir():
         try:
             comm = (task / "comm").read_text().strip()
@@ -194,8 +197,9 @@ def thread_cpu_seconds(pid: int) -> dict[str, float]:
             continue
         role = "executor" if task.name == str(pid) else "tick" if comm == "tick" else (
             "dds" if comm.startswith("dds.") else "other")  # fmt: skip
-        out[role] += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    return out
+        cpu[role] += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        faults[role] += int(fields[7])  # minflt
+    return {"cpu": cpu, "faults": faults}
 
 
 def _harness_cpu() -> dict[str, float]:
@@ -293,7 +297,7 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None,
             pin_threads(node.pid, cpu)
         _alone(probe)
         load = os.getloadavg()
-        cpu_before, threads_before = cpu_seconds(node.pid), thread_cpu_seconds(node.pid)
+        cpu_before, threads_before = cpu_seconds(node.pid), thread_counters(node.pid)
         harness_before = _harness_cpu()
         stall_outs = start_stall_probes(session, probe_cpus, logs / f"rate_{rate:g}")
         play_start_ms = time.time() * 1e3
@@ -304,7 +308,7 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None,
         _alone(probe)  # also one that came up during the play
         play_end_ms = time.time() * 1e3
         cpu_used = cpu_seconds(node.pid) - cpu_before
-        threads_after = thread_cpu_seconds(node.pid)
+        threads_after = thread_counters(node.pid)
         harness_after = _harness_cpu()
         if stall_outs:
             machine = stop_stall_probes(session, stall_outs, play_start_ms, play_end_ms)
@@ -332,7 +336,14 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None,
         # The node's CPU time while playing (all its threads, DDS included), per sweep: what
         # one core must give it, whatever else runs on the machine.
         "node_cpu_ms_per_sweep": round(1e3 * cpu_used / max(sweeps, 1), 1),
-        "node_cpu_ms_per_sweep_by_thread": _per_sweep_ms(threads_before, threads_after, sweeps),
+        "node_cpu_ms_per_sweep_by_thread": _per_sweep_ms(
+            threads_before["cpu"], threads_after["cpu"], sweeps
+        ),
+        # Pages the node's threads faulted in per sweep (the heap policy keeps them ~0).
+        "node_page_faults_per_sweep_by_thread": {
+            k: round((threads_after["faults"][k] - v) / max(sweeps, 1), 1)
+            for k, v in threads_before["faults"].items()
+        },
         # What the measuring side used meanwhile (unpinned: it may share the node's core):
         # the player process and this process (the probe receives every cloud too).
         "harness_cpu_ms_per_sweep": _per_sweep_ms(harness_before, harness_after, sweeps),
@@ -350,7 +361,8 @@ def summary_line(result: dict[str, Any]) -> str:
     fmt = "/".join("-" if lat[k] is None else f"{lat[k]:.1f}" for k in keys)
     text = (f"{result['lidar_hz']:g} Hz: {result['published']}/{result['sweeps']} published, "
             f"latency p50/p95/p99/max {fmt} ms, node CPU {result['node_cpu_ms_per_sweep']} ms "
-            f"per sweep {result['node_cpu_ms_per_sweep_by_thread']}, gc "
+            f"per sweep {result['node_cpu_ms_per_sweep_by_thread']}, page faults per sweep "
+            f"{result['node_page_faults_per_sweep_by_thread']}, gc "
             f"{gc_view.get('gc_collections')} collections, max pause "
             f"{gc_view.get('gc_pause_ms_max')} ms, outside the between-ticks slot "
             f"{gc_view['collections_outside_between_ticks']}")  # fmt: skip
