@@ -41,20 +41,12 @@ def node() -> Iterator[EstimatorNode]:
     try_shutdown()
 
 
-def _feed(
-    node: EstimatorNode, stamps: list[int], rng: np.random.Generator, ground: int = 0
-) -> None:
-    """The executor's part of each sweep (deserialise and store), then its tick; ``ground``
-    more ground points per sweep make it full-resolution sized."""
+def _feed(node: EstimatorNode, stamps: list[int], rng: np.random.Generator) -> None:
+    """The executor's part of each sweep (deserialise and store), then its tick."""
     for stamp in stamps:
         odom: Odometry = odometry_from_ego_state(ego_at(stamp), stamp, "map", "ego_vehicle")
         objects = object_array_from_framed_objects(objects_at(stamp))
-        points = sweep_points(stamp, rng)
-        if ground:
-            far = rng.uniform(-60.0, 60.0, (ground, 4)).astype(np.float32)
-            far[:, 2] = -2.4  # on the road, in the LiDAR frame
-            points = np.vstack([points, far])
-        cloud = pointcloud2_from_points(points, "ego_vehicle/lidar", stamp)
+        cloud = pointcloud2_from_points(sweep_points(stamp, rng), "ego_vehicle/lidar", stamp)
         ticked = node._assembler.tally.ticked
         node._on_odometry(serialize_message(odom))
         node._on_objects(serialize_message(objects))
@@ -192,14 +184,12 @@ def test_diagnostics_carry_the_whole_gc_log_and_cut_free_text() -> None:
 def test_the_node_holds_the_heap_and_counts_page_faults_per_tick(node: EstimatorNode) -> None:
     rng = np.random.default_rng(2)
     node._ticks.page_faults.clear()
-    _feed(node, [T0 + (60 + i) * PERIOD_NS for i in range(10)], rng, ground=65_000)
+    _feed(node, [T0 + (60 + i) * PERIOD_NS for i in range(10)], rng)
     status = diagnostics.tick_status(node._ticks, node._assembler.tally, "n",
                                      {"heap": node._heap.text})  # fmt: skip
     values = {kv.key: kv.value for kv in status.values}
     assert node._heap.applied, node._heap.text
     assert values["heap"].startswith("freed memory kept")
-    faults = sorted(node._ticks.page_faults)
-    assert len(faults) == 10 and values["tick_page_faults"].startswith("mean ")
-    # Warm ticks reuse the pages the last one freed (with hold_heap false: 900-1,300 per
-    # tick of these 67k-point sweeps).
-    assert faults[5] < 200, faults
+    # One count per tick, from the tick thread (the policy's effect: test_node_runtime.py).
+    assert len(node._ticks.page_faults) == 10 and min(node._ticks.page_faults) >= 0
+    assert values["tick_page_faults"].startswith("mean ")
