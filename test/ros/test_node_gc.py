@@ -84,6 +84,9 @@ def test_the_node_runs_the_collector_between_ticks_only(node: EstimatorNode) -> 
     start = T0 + 40 * PERIOD_NS  # right after the first test's sweeps
     # Allocate enough between the ticks that young collections fall due.
     garbage_makers = []
+    # The first test's last tick counts as ticked before its between-ticks collection
+    # runs: let that one land before the log is cleared.
+    time.sleep(0.3)
     node._gc.log.clear()
     for i in range(8):
         garbage_makers.append([[j] for j in range(800)])
