@@ -31,6 +31,10 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="node parameter YAML for the estimator (as for importance eval)",
     )  # fmt: skip
     parser.add_argument("--preset", choices=sorted(PRESETS), help="estimator preset")
+    parser.add_argument(
+        "-j", "--jobs", type=int, default=1,
+        help="scenes measured at once, each in its own process and SUMO (default 1)",
+    )  # fmt: skip
     parser.set_defaults(func=run)
 
 
@@ -48,6 +52,9 @@ def run(args: argparse.Namespace) -> int:
     from importance_lab.watch_only.report import format_set, write_report
     from importance_node.parameters import PRESET_PARAMETER, estimator_config
 
+    if args.jobs < 1:
+        print("importance watch-only: error: --jobs must be >= 1", file=sys.stderr)
+        return 2
     try:
         options = Options(args.horizon, tuple(int(k) for k in args.k.split(",") if k.strip()),
                           args.draws, args.seed)  # fmt: skip
@@ -62,7 +69,9 @@ def run(args: argparse.Namespace) -> int:
     sets = [
         part
         for folder in args.folders
-        for part in by_network(measure_set(folder, options, scorer), networks_of(folder))
+        for part in by_network(
+            measure_set(folder, options, scorer, workers=args.jobs), networks_of(folder)
+        )
     ]
     command = _command(args)
     for s in sets:

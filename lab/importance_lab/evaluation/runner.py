@@ -137,6 +137,13 @@ def _worker_context() -> multiprocessing.context.BaseContext:
     return context
 
 
+def worker_pool(workers: int) -> ProcessPoolExecutor:
+    """``workers`` processes, one torch thread each, forked from the server (above)."""
+    return ProcessPoolExecutor(
+        max_workers=workers, initializer=_one_thread, mp_context=_worker_context()
+    )
+
+
 def run_jobs(
     jobs: list[Job],
     workers: int = 1,
@@ -155,9 +162,7 @@ def run_jobs(
             outcomes[i] = func(job)
             _progress(stream, i + 1, len(jobs), outcomes[i])
     else:
-        with ProcessPoolExecutor(
-            max_workers=workers, initializer=_one_thread, mp_context=_worker_context()
-        ) as pool:
+        with worker_pool(workers) as pool:
             futures = {pool.submit(func, job): i for i, job in enumerate(jobs)}
             for future in as_completed(futures):
                 i = futures[future]

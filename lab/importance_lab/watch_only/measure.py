@@ -15,14 +15,14 @@ from __future__ import annotations
 import csv
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import TextIO
 
 from importance_lab.evaluation.replay import ReplaySettings
-from importance_lab.evaluation.runner import find_bags
+from importance_lab.evaluation.runner import find_bags, worker_pool
 from importance_lab.scenes.index import read_index
 from importance_lab.scenes.sumo_state import StateError, load_bundle
 from importance_lab.watch_only import rankings as rk
@@ -156,24 +156,53 @@ def by_network(result: SetResult, networks: dict[str, str]) -> list[SetResult]:
 
 
 def measure_set(
-    folder: Path, options: Options, scorer: Scorer, stream: TextIO | None = None
+    folder: Path,
+    options: Options,
+    scorer: Scorer,
+    stream: TextIO | None = None,
+    workers: int = 1,
 ) -> SetResult:
-    """Every bag of ``folder``; each failure is kept by scene name, the rest measured."""
+    """Every bag of ``folder``; each failure is kept by scene name, the rest measured.
+
+    :param workers: scenes measured at once, each in a worker process with its own SUMO
+        (``scorer`` must then pickle); results are in bag order whatever the count.
+    """
     stream = stream or sys.stderr
     out = SetResult(Path(folder).name, "")
     bags = find_bags([folder])
-    for n, bag in enumerate(bags, 1):
-        try:
-            got = measure_scene(bag, options, scorer)
-        except Exception as exc:  # reported by name, counted in the exit status
-            out.failures.append(f"{bag.name}: {type(exc).__name__}: {exc}")
-            stream.write(f"[{n}/{len(bags)}] {bag.name}: FAILED {out.failures[-1]}\n")
-            continue
-        out.scenes.append(got)
-        stream.write(f"[{n}/{len(bags)}] {bag.name}: {got.objects} objects, "
-                     f"{got.flagged} flagged\n")  # fmt: skip
-        stream.flush()
+    if workers > 1 and len(bags) > 1:
+        with worker_pool(workers) as pool:
+            futures = [pool.submit(measure_scene, bag, options, scorer) for bag in bags]
+            outcomes = (_outcome(future.result) for future in futures)
+            _collect(out, bags, outcomes, stream)
+    else:
+        outcomes = (_outcome(partial(measure_scene, bag, options, scorer)) for bag in bags)
+        _collect(out, bags, outcomes, stream)
     return out
+
+
+def _outcome(get: Callable[[], SceneResult]) -> SceneResult | Exception:
+    try:
+        return get()
+    except Exception as exc:  # reported by name, counted in the exit status
+        return exc
+
+
+def _collect(
+    out: SetResult,
+    bags: Sequence[Path],
+    outcomes: Iterable[SceneResult | Exception],
+    stream: TextIO,
+) -> None:
+    for n, (bag, got) in enumerate(zip(bags, outcomes, strict=True), 1):
+        if isinstance(got, Exception):
+            out.failures.append(f"{bag.name}: {type(got).__name__}: {got}")
+            stream.write(f"[{n}/{len(bags)}] {bag.name}: FAILED {out.failures[-1]}\n")
+        else:
+            out.scenes.append(got)
+            stream.write(f"[{n}/{len(bags)}] {bag.name}: {got.objects} objects, "
+                         f"{got.flagged} flagged\n")  # fmt: skip
+        stream.flush()
 
 
 def write_scene_rows(sets: Sequence[SetResult], path: Path) -> None:

@@ -233,3 +233,24 @@ def test_a_set_with_two_network_kinds_is_reported_per_kind(world):
     ]  # fmt: skip
     single = by_network(result, {"a": "grid4", "b": "grid4", "c": "grid4", "d": "grid4"})
     assert len(single) == 1 and single[0].network == "grid4"
+
+
+def _wrong_scores(bag: Path, stamp_ns: int) -> rk.Scores:
+    return _scores()  # module level: worker processes import it by name
+
+
+def test_scenes_measured_in_worker_processes_equal_the_sequential_run(folder, tmp_path):
+    two = tmp_path / "set"
+    shutil.copytree(folder, two)
+    shutil.copytree(folder / "good", two / "other")
+    shutil.copytree(bundle_path(folder, "good"), bundle_path(two, "other"))
+    meta = bundle_path(two, "other") / "scene.json"
+    meta.write_text(json.dumps({**json.loads(meta.read_text()), "scene": "other"}))
+    (two / "zz_nostate").mkdir()
+    (two / "zz_nostate" / "metadata.yaml").write_text("stand-in bag\n")
+    options = Options(HORIZON, (1, 2), draws=2)
+    alone = measure_set(two, options, _wrong_scores)
+    pooled = measure_set(two, options, _wrong_scores, workers=2)
+    assert [s.scene for s in pooled.scenes] == ["good", "other"]
+    assert [s.rows for s in pooled.scenes] == [s.rows for s in alone.scenes]
+    assert pooled.failures == alone.failures and "zz_nostate" in pooled.failures[0]
