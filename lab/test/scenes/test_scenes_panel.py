@@ -192,6 +192,27 @@ def test_top_k_is_per_scene():
     assert a.marks(t).tolist() == [True, False] * 3
 
 
+def test_top_k_gives_equal_scores_to_the_nearer_object_whatever_the_listing():
+    # two pedestrians on one crossing: the same crossing distance, so the same score
+    crossing = {"crossing_ego_dist": 20.0}
+    near = _obj("pedestrian", distance=30.0, situation=crossing)
+    far = _obj("pedestrian", distance=31.0, situation=crossing)
+    a = SituationalWatcher("s", *([1.0] * 14), top_k=1, watch_one_m=0.0)
+    a = replace(a, crossing_m=25.0)
+    for objects, marked in (([near, far], [True, False]), ([far, near], [False, True])):
+        assert a.marks(FeatureTable([_scene("s", objects)])).tolist() == marked
+
+
+def test_relabelling_the_bundled_bags_reproduces_their_labels(repo_root, tmp_path):
+    bags = repo_root / "bags"
+    for path in bags.iterdir():
+        if path.name == "index.csv" or path.name.endswith((".labels.csv", ".gt.json")):
+            (tmp_path / path.name).write_bytes(path.read_bytes())
+    assert relabel(tmp_path, default_panel()) == len(read_index(bags / "index.csv"))
+    for path in sorted(tmp_path.iterdir()):
+        assert path.read_bytes() == (bags / path.name).read_bytes(), path.name
+
+
 def test_panel_file_round_trip_and_errors(tmp_path):
     panel = default_panel()
     assert panel.n >= 7 and len({a.kind for a in panel.annotators}) >= 3

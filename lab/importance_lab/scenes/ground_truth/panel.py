@@ -138,8 +138,14 @@ class FeatureTable:
         return min(max(round(seconds / BIN_S) - 1, 0), self.n_bins - 1)
 
     def top_k(self, score: FloatArray, k: int) -> BoolArray:
-        """Rows with a positive score among the ``k`` highest of their scene."""
-        order = np.lexsort((-score, self.scene))
+        """Rows with a positive score among the ``k`` highest of their scene; equal scores
+        go to the nearer object first (two pedestrians on one crossing share its distance).
+
+        A tie left to row order would depend on how the objects are listed: generation
+        lists them by distance and SUMO id, a features file by bag id, and ``scenes
+        relabel`` of a generated set then moved a mark between two such pedestrians.
+        """
+        order = np.lexsort((self.distance, -score, self.scene))
         ranked_scene = self.scene[order]
         first = np.r_[0, np.flatnonzero(np.diff(ranked_scene)) + 1]
         start = np.repeat(first, np.diff(np.r_[first, ranked_scene.size]))
