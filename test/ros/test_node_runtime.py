@@ -5,6 +5,7 @@ for the OS."""
 from __future__ import annotations
 
 import gc
+import mmap
 import subprocess
 import sys
 import threading
@@ -91,7 +92,9 @@ def test_hold_heap_stops_freed_blocks_faulting_in_again() -> None:
 
 
 def test_a_tick_counts_its_page_faults() -> None:
-    start = thread_page_faults()
-    block = bytearray(8 * 1024 * 1024)
-    block[::4096] = b"x" * len(block[::4096])
-    assert thread_page_faults() - start >= 1000  # 2048 pages written
+    # Fresh anonymous pages (not the heap, which an earlier test's node may hold mapped).
+    with mmap.mmap(-1, 8 * 1024 * 1024) as block:
+        start = thread_page_faults()
+        for offset in range(0, len(block), mmap.PAGESIZE):
+            block[offset] = 1
+        assert thread_page_faults() - start >= 1000  # 2048 pages written
