@@ -143,3 +143,6 @@
         unrelated_scale: 1.0  # [-] factor on the interaction score of unrelated vehicles
         route_attention: 1.0  # [-] lifts the attention on a related vehicle's perturbation score to 1
         queue_range: 40.0  # [m] route distance scale of what the queue passes on (0: not faded)
+      combiner:
+        kind: "rule"  # rule (hand-set max, shipped) | learned (the model of file; docs/combiner.md)
+        file: ""  # learned combiner's parameter file; '' = the installed config/combiner.yaml

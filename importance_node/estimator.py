@@ -31,6 +31,7 @@ Conventions (see also :mod:`importance_node.core.config`):
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -53,13 +54,16 @@ from importance_node.core.types import (
     TickInput,
 )
 from importance_node.core.validation import CleanTick, clean_tick
+from importance_node.package_files import config_file
 from importance_node.planner import Planner, make_planner
 from importance_node.planner.idm import path_length
 from importance_node.scoring.batched import score_batched
-from importance_node.scoring.combine import Combined, combine
+from importance_node.scoring.combine import Combined, Learned, combine
+from importance_node.scoring.learned import LearnedCombiner, load_combiner
 from importance_node.scoring.perturbation import EGO_CAUSES, OBJECT_CAUSES
 from importance_node.scoring.road import road_relation
 
+COMBINER_FILE = "combiner.yaml"
 CLASS_BY_NAME = {
     "unknown": ObjectClass.UNKNOWN,
     "vehicle": ObjectClass.VEHICLE,
@@ -101,6 +105,13 @@ class ImportanceEstimator:
         self.timer = timer
         self.planner: Planner = make_planner(self.config)
         self.histories = ObjectHistories(self.config.history)
+        self.learned = learned_combiner(self.config)
+
+    @property
+    def threshold(self) -> float:
+        """The published flag's threshold: the learned combiner's file's, else
+        ``config.threshold``."""
+        return self.config.threshold if self.learned is None else self.learned.threshold
 
     def reset(self) -> None:
         """Forget all object histories."""
@@ -182,19 +193,29 @@ class ImportanceEstimator:
         rates = [self.histories.yaw_rate(tick.objects.ids[i]) for i in valid]
         return np.clip(np.array([r or 0.0 for r in rates], dtype=np.float64), -limit, limit)
 
-    def _result(
-        self, tick: TickInput, clean: CleanTick, valid: list[int], raw: RawScores,
-        inputs: ScoringInput | None = None,
-    ) -> ImportanceResult:  # fmt: skip
+    def _combine(self, clean: CleanTick, valid: list[int], raw: RawScores,
+                 distance: FloatArray, inputs: ScoringInput) -> Combined:  # fmt: skip
+        """Stage 5's scores: the road relation when ``road.enabled`` or the learned combiner
+        needs it, then :func:`~importance_node.scoring.combine.combine`."""
         cfg = self.config
-        boxes = clean.boxes[valid]
-        distance = np.hypot(boxes[:, BoxIndex.X], boxes[:, BoxIndex.Y])
         ped_classes = {CLASS_BY_NAME[n] for n in cfg.pedestrian.classes}
         is_ped = np.array([clean.classes[i] in ped_classes for i in valid], dtype=bool)
         road = None
-        if cfg.road.enabled and inputs is not None:
+        if cfg.road.enabled:
             road = road_relation(inputs, clean.route_ego, is_ped, cfg.road)
-        comb = combine(raw, distance, is_ped, cfg, road)
+        if self.learned is None:
+            return combine(raw, distance, is_ped, cfg, road)
+        relation = road or road_relation(inputs, clean.route_ego, is_ped, cfg.road)
+        speed = np.hypot(inputs.velocities[:, 0], inputs.velocities[:, 1])
+        return combine(raw, distance, is_ped, cfg, road, Learned(self.learned, relation, speed))
+
+    def _result(
+        self, tick: TickInput, clean: CleanTick, valid: list[int], raw: RawScores,
+        inputs: ScoringInput,
+    ) -> ImportanceResult:  # fmt: skip
+        cfg = self.config
+        distance = np.hypot(clean.boxes[valid, BoxIndex.X], clean.boxes[valid, BoxIndex.Y])
+        comb = self._combine(clean, valid, raw, distance, inputs)
         cols = _Columns.of(raw, comb, distance, cfg)
         scores: list[ObjectScore] = []
         explanations: dict[str, Explanation] = {}
@@ -204,17 +225,50 @@ class ImportanceEstimator:
                 scores.append(_skipped_score(oid, clean, i))
                 continue
             j = slot[i]
-            scores.append(cols.score(oid, clean.classes[i], j, comb.causes[j], cfg.threshold))
+            scores.append(cols.score(oid, clean.classes[i], j, comb.causes[j], self.threshold))
             explanations[oid] = cols.explanation(raw, j)
         return ImportanceResult(
             stamp_ns=int(tick.stamp_ns),
             scores=tuple(scores),
             ego_plan=raw.plan,
             plan_dt=cfg.planner.dt,
-            threshold=cfg.threshold,
+            threshold=self.threshold,
             explanations=explanations,
             diagnostics=tuple(clean.diagnostics),
         )
+
+
+def combiner_path(setting: str) -> Path:
+    """The file ``combiner.file`` names: '' = the installed ``config/combiner.yaml``.
+
+    :raises ValueError: when there is no such file.
+    """
+    path = config_file(COMBINER_FILE) if setting == "" else Path(setting).expanduser()
+    if path is None:
+        raise ValueError(f"combiner.file: no config/{COMBINER_FILE} installed; name a file")
+    if not path.is_file():
+        raise ValueError(f"combiner.file: {path} does not exist")
+    return path
+
+
+def learned_combiner(config: EstimatorConfig) -> LearnedCombiner | None:
+    """The model of ``combiner.file`` when ``combiner.kind`` is ``learned``, else None.
+
+    :raises ValueError: naming the file and the key when it is missing or broken.
+    """
+    if config.combiner.kind != "learned":
+        return None
+    return load_combiner(combiner_path(config.combiner.file))
+
+
+def flag_threshold(config: EstimatorConfig) -> float:
+    """The threshold an estimator of ``config`` flags objects at (:attr:`ImportanceEstimator.
+    threshold`), without building one.
+
+    :raises ValueError: a missing or broken combiner file.
+    """
+    learned = learned_combiner(config)
+    return config.threshold if learned is None else learned.threshold
 
 
 class _Columns:

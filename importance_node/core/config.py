@@ -56,6 +56,7 @@ REMOVAL_NORMS = ("frobenius", "squared")
 CONFLICT_GEOMETRIES = ("centre", "footprint")
 PEDESTRIAN_METHODS = ("proximity", "counterfactual", "max")
 CLASS_NAMES = ("unknown", "vehicle", "pedestrian", "cyclist")
+COMBINER_KINDS = ("rule", "learned")
 
 
 def _one_of(section: str, name: str, value: str, allowed: tuple[str, ...]) -> None:
@@ -395,6 +396,27 @@ class RoadConfig:
 
 
 @dataclass(frozen=True)
+class CombinerConfig:
+    """How an object's scores become its importance.
+
+    ``rule`` (the default): the hand-set combination of :mod:`importance_node.scoring.combine`
+    (the max of the counterfactual scores, pedestrians' proximity, the queue, the road
+    relation when ``road.enabled``, the tie-break). ``learned``: a monotone logistic model
+    over the same per-object features and the road relation
+    (:mod:`importance_node.scoring.learned`), its weights and its flag threshold read
+    from ``file`` (docs/combiner.md); ``threshold`` then applies to the rule only.
+    """
+
+    kind: str = param("rule", "combiner: rule (hand-set max) or learned (fitted model file)")
+    file: str = param(
+        "", "learned combiner's parameter file; '' = the installed config/combiner.yaml"
+    )
+
+    def __post_init__(self) -> None:
+        _one_of("combiner", "kind", self.kind, COMBINER_KINDS)
+
+
+@dataclass(frozen=True)
 class EstimatorConfig:
     """The whole estimator configuration; see the module docstring for ablations.
 
@@ -419,6 +441,7 @@ class EstimatorConfig:
     history: HistoryConfig = field(default_factory=HistoryConfig)
     input: InputConfig = field(default_factory=InputConfig)
     road: RoadConfig = field(default_factory=RoadConfig)
+    combiner: CombinerConfig = field(default_factory=CombinerConfig)
 
     def __post_init__(self) -> None:
         if not (self.device == "cpu" or self.device.startswith("cuda")):
@@ -465,6 +488,7 @@ PRESETS: dict[str, dict[str, FlatValue]] = {
         "pedestrian.method": "proximity",
         "pedestrian.proximity_range": 20.0,
         "road.enabled": False,
+        "combiner.kind": "rule",
     },
 }
 

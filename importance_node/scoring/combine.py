@@ -10,6 +10,15 @@ import numpy as np
 from importance_node.core.batch import BoolArray, IntArray, RawScores
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.types import Cause, FloatArray
+from importance_node.scoring.learned import (
+    COUNTERFACTUAL,
+    FEATURES,
+    PAIR,
+    QUEUE,
+    FeatureInputs,
+    LearnedCombiner,
+    features,
+)
 from importance_node.scoring.perturbation import pair_cause
 from importance_node.scoring.road import RoadRelation
 
@@ -25,6 +34,7 @@ class Combined:
     proximity: FloatArray
     causes: list[Cause]
     interaction: FloatArray | None = None
+    features: FloatArray | None = None  # (M, F) of the learned combiner, else None
 
 
 def perturbation_raw(index: IntArray, steps: int, index_weighting: bool) -> FloatArray:
@@ -62,7 +72,7 @@ def along_queue(
 
 def combine(
     raw: RawScores, distance: FloatArray, is_pedestrian: BoolArray, config: EstimatorConfig,
-    road: RoadRelation | None = None,
+    road: RoadRelation | None = None, learned: Learned | None = None,
 ) -> Combined:  # fmt: skip
     """importance = max(normalised removal, normalised perturbation); pedestrians per
     ``pedestrian.method`` (proximity ``clip(1 - d / proximity_range, 0, 1)``).
@@ -71,7 +81,9 @@ def combine(
     ``interaction.enabled`` the weighted interaction score joins the max and the
     tie-break term is added (see :class:`~importance_node.core.config.InteractionConfig`).
     With ``road`` (``road.enabled``) a vehicle's value is
-    :meth:`~importance_node.scoring.road.RoadRelation.vehicle_value`.
+    :meth:`~importance_node.scoring.road.RoadRelation.vehicle_value`. With ``learned``
+    (``combiner.kind = learned``) the model of :mod:`importance_node.scoring.learned`
+    replaces all of this (see :func:`combine_learned`).
     """
     steps = raw.plan.shape[0]
     p_raw = perturbation_raw(raw.conflict_index, steps, config.perturbation.index_weighting)
@@ -89,6 +101,11 @@ def combine(
         inter = ic.weight * np.nan_to_num(raw.interaction_raw, nan=0.0)
         counterfactual = np.maximum(counterfactual, inter)
     proximity = np.clip(1.0 - distance / config.pedestrian.proximity_range, 0.0, 1.0)
+    if learned is not None:
+        parts = _Parts(
+            removal, pert, p_raw, proximity, inter, np.broadcast_to(attention, pert.shape)
+        )
+        return combine_learned(raw, parts, distance, is_pedestrian, config, learned)
     method = config.pedestrian.method
     ped_value = proximity if method == "proximity" else counterfactual
     if method == "max":
@@ -126,3 +143,62 @@ def combine(
         else:
             causes.append(pair_cause(int(raw.cause_object_code[i]), int(raw.cause_ego_code[i])))
     return Combined(importance, removal, pert, p_raw, proximity, causes, inter)
+
+
+@dataclass(frozen=True)
+class Learned:
+    """The learned combiner's inputs beyond the rule's: the model, the road relation
+    (computed whether or not ``road.enabled``) and the (M,) object speeds [m/s]."""
+
+    model: LearnedCombiner
+    road: RoadRelation
+    speed: FloatArray
+
+
+@dataclass(frozen=True)
+class _Parts:
+    """The normalised scores both combiners start from."""
+
+    removal: FloatArray
+    perturbation: FloatArray
+    perturbation_raw: FloatArray
+    proximity: FloatArray
+    interaction: FloatArray | None
+    attention: FloatArray
+
+
+def combine_learned(
+    raw: RawScores, parts: _Parts, distance: FloatArray, is_pedestrian: BoolArray,
+    config: EstimatorConfig, learned: Learned,
+) -> Combined:  # fmt: skip
+    """importance = the learned model over :func:`~importance_node.scoring.learned.features`;
+    each cause names the feature that contributed most (its counterfactual or relation)."""
+    inter = parts.interaction if parts.interaction is not None else np.zeros(len(distance))
+    effect = np.maximum(parts.removal, parts.perturbation * parts.attention)
+    counterfactual = np.maximum(effect, inter)
+    queued = counterfactual
+    if raw.queue is not None and len(raw.queue) > 1:
+        queued, _ = along_queue(counterfactual, raw.queue, config.interaction.queue_decay)
+    x = FeatureInputs(parts.removal, parts.perturbation, parts.attention, inter,
+                      counterfactual, queued, distance, parts.proximity,
+                      np.asarray(is_pedestrian, dtype=bool), learned.speed)  # fmt: skip
+    feats = features(x, learned.road)
+    model = learned.model
+    importance = model.importance(feats)
+    contributions = model.contributions(feats)
+    causes = []
+    for i in range(len(importance)):
+        top = model.top_feature(contributions[i])
+        source = FEATURES[top].cause if top >= 0 else Cause.NONE
+        if source == QUEUE:  # passed on along the queue ahead, else its own max
+            source = Cause.PROXIMITY if queued[i] > counterfactual[i] else COUNTERFACTUAL
+        if source == COUNTERFACTUAL:  # whichever of the three gave the max
+            source = Cause.PROXIMITY if inter[i] > effect[i] else (
+                Cause.REMOVAL if parts.removal[i] >= parts.perturbation[i] * parts.attention[i]
+                else PAIR)  # fmt: skip
+        if source == PAIR:
+            source = pair_cause(int(raw.cause_object_code[i]), int(raw.cause_ego_code[i]))
+        assert isinstance(source, Cause)  # every feature's source resolves to a Cause
+        causes.append(source)
+    return Combined(importance, parts.removal, parts.perturbation, parts.perturbation_raw,
+                    parts.proximity, causes, parts.interaction, feats)  # fmt: skip

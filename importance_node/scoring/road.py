@@ -58,6 +58,9 @@ class RoadRelation:
 
     :param route_distance: [m] signed arc length from the ego to the object's projection
         (to the entry point for ``ENTERING``), negative behind.
+    :param entering_time: [s] when an ``ENTERING`` object reaches the route (inf for
+        the others); ``range`` and ``time_scale`` are ``RoadConfig``'s (for
+        :meth:`closeness`).
     """
 
     relation: IntArray
@@ -66,6 +69,23 @@ class RoadRelation:
     route_distance: FloatArray
     route_attention: float = 0.0
     queue_range: float = 0.0
+    entering_time: FloatArray | None = None
+    range: float = 30.0
+    time_scale: float = 3.0
+
+    def closeness(self) -> FloatArray:
+        """(M,) the relation score without its weights: ``exp(-s / range)`` for ``AHEAD``
+        and ``ONCOMING``, ``exp(-s / range - t / time_scale)`` for ``ENTERING``, else 0."""
+        s = np.maximum(np.nan_to_num(self.route_distance, nan=0.0), 0.0)
+        t = self.entering_time if self.entering_time is not None else np.inf
+        related = (self.relation == Relation.AHEAD) | (self.relation == Relation.ONCOMING)
+        entering = self.relation == Relation.ENTERING
+        decay = np.exp(-s / self.range)
+        out = np.where(related, decay, 0.0)
+        with np.errstate(over="ignore"):
+            return np.asarray(
+                np.where(entering, decay * np.exp(-np.asarray(t) / self.time_scale), out)
+            )
 
     def attention(self, attention: FloatArray | float) -> FloatArray:
         """The attention on the perturbation score: for related vehicles lifted towards 1
@@ -150,7 +170,8 @@ def road_relation(
     relation = np.full(m, Relation.NONE, dtype=np.int64)
     score, factor, dist = np.zeros(m), np.ones(m), np.full(m, np.nan)
     if m == 0 or len(line) < 2:
-        return RoadRelation(relation, score, factor, dist, cfg.route_attention, cfg.queue_range)
+        return RoadRelation(relation, score, factor, dist, cfg.route_attention, cfg.queue_range,
+                            np.full(m, np.inf), cfg.range, cfg.time_scale)  # fmt: skip
     xy = inputs.boxes[:, [BoxIndex.X, BoxIndex.Y]]
     idx, lateral = _nearest(line, xy)
     tangent = np.gradient(line, axis=0)
@@ -184,7 +205,9 @@ def road_relation(
     factor = np.where(unrelated, cfg.unrelated_scale, 1.0)
     ped = np.asarray(is_pedestrian, dtype=bool)
     relation[ped], score[ped], factor[ped] = Relation.NONE, 0.0, 1.0
-    return RoadRelation(relation, score, factor, dist, cfg.route_attention, cfg.queue_range)
+    t_enter = np.where(relation == Relation.ENTERING, t_enter, np.inf)
+    return RoadRelation(relation, score, factor, dist, cfg.route_attention, cfg.queue_range,
+                        t_enter, cfg.range, cfg.time_scale)  # fmt: skip
 
 
 def _entering(

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "eval": ("evaluate", "replay labelled bags and score them against their labels"),
     "calibrate": ("calibrate", "fit the live normalization constants on labelled bags"),
+    "combiner": ("combiner", "fit the learned combiner's weights and threshold on labelled bags"),
     "scenes": ("scenes", "generate HOIST-like scenes with SUMO and record them as bags"),
     "play": ("play", "publish a rosbag2 bag over DDS with its recorded timing"),
     "record": ("record", "record topics from DDS into a rosbag2 bag"),

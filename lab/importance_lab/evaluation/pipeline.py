@@ -42,6 +42,7 @@ from importance_lab.evaluation.runner import (
 from importance_lab.evaluation.tables import FULL, Table, build_tables
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.types import ImportanceResult, TickInput
+from importance_node.estimator import flag_threshold
 
 Frames = dict[str, dict[int, tuple[TickInput, ImportanceResult]]]
 
@@ -89,7 +90,8 @@ def evaluate_offline(
     ]
     got: Collected = collect(run_jobs(jobs, workers, stream, executor=executor))
     tables = build_tables(got.records)
-    return Evaluation(tables, got.records, got.failures, got.scenes, got.frames, config.threshold)
+    threshold = flag_threshold(config)
+    return Evaluation(tables, got.records, got.failures, got.scenes, got.frames, threshold)
 
 
 def recording_for(bag: Path, recordings: Path, single: bool) -> Path:

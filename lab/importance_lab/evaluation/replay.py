@@ -171,10 +171,12 @@ def _open(bag: Path, settings: ReplaySettings, stop_ns: int) -> _BagTicks:
         raise BagReadError(f"{bag}: cannot read bag: {type(exc).__name__}: {exc}") from exc
 
 
-def _run(source: _BagTicks, config: EstimatorConfig,
-         notes: list[str]) -> Iterator[tuple[TickInput, ImportanceResult]]:  # fmt: skip
-    """The estimator over the source's ticks as the node runs it (a time jump resets it)."""
-    estimator = ImportanceEstimator(config)
+def _run(source: _BagTicks, config: EstimatorConfig, notes: list[str],
+         estimator: ImportanceEstimator | None = None,
+         ) -> Iterator[tuple[TickInput, ImportanceResult]]:  # fmt: skip
+    """The estimator (a new one of ``config`` unless given) over the source's ticks as
+    the node runs it (a time jump resets it)."""
+    estimator = estimator or ImportanceEstimator(config)
     for reset, tick in source.ticks(notes):
         if reset:  # a time jump in the bag: the node starts over, so do we
             estimator.reset()
@@ -191,17 +193,19 @@ def replay_ticks(
     config: EstimatorConfig,
     settings: ReplaySettings | None = None,
     notes: list[str] | None = None,
+    estimator: ImportanceEstimator | None = None,
 ) -> Iterator[tuple[TickInput, ImportanceResult]]:
     """Every tick of the bag as the node would run it: (tick input, result) in order.
 
     Dropped sweeps and refused ticks are appended to ``notes`` with their reason.
+    ``estimator``: run this one (built with ``config``) instead of a new one.
 
     :raises BagReadError: the bag cannot be opened or decoded.
     :raises MissingTopicError: the bag lacks the LiDAR or odometry topic.
     """
     notes = notes if notes is not None else []
     source = _open(bag, settings or ReplaySettings.from_node(), 2**63 - 1)
-    yield from _run(source, config, notes)
+    yield from _run(source, config, notes, estimator)
 
 
 def replay_bag(

@@ -45,6 +45,7 @@ ADDITION_ROWS: dict[str, str] = {
     "with_yield": "with yielding to crossing objects (off when shipped)",
     "with_turn_forecast": "with turning forecasts on arcs (off when shipped)",
     "with_road": "with the road relation (off when shipped)",
+    "with_learned": "learned combiner instead of the rule (off when shipped)",
 }
 VARIANT_ROWS: dict[str, str] = {**ABLATION_ROWS, **ADDITION_ROWS}
 

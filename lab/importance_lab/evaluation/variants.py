@@ -45,6 +45,7 @@ TRIAL_SWITCHES: dict[str, tuple[str, Any]] = {
     "with_yield": ("planner.yield_to_crossing", True),
     "with_turn_forecast": ("perturbation.turn_forecast", True),
     "with_road": ("road.enabled", True),
+    "with_learned": ("combiner.kind", "learned"),
 }
 if any(_PAPER_VALUES[key] == value for key, value in TRIAL_SWITCHES.values()):
     raise RuntimeError("a trial row must switch on what the paper preset leaves off")
