@@ -21,6 +21,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- SUMO (eclipse-sumo, libsumo), Ray, Playwright, rosbags and mcap have no rosdep key
        in ros/rosdistro: they are installed by pip from requirements/ (README). -->

@@ -204,7 +204,9 @@ def test_the_shipped_file_loads_with_monotone_weights() -> None:
     assert np.all(model.weights[MONOTONE] >= 0.0)
     assert 0.0 < model.threshold < 1.0
     cfg = EstimatorConfig().replace_flat({"combiner.kind": "learned"})  # '' = the installed one
-    assert ImportanceEstimator(cfg).learned == model
+    installed = ImportanceEstimator(cfg).learned
+    assert installed is not None and np.array_equal(installed.weights, model.weights)
+    assert (installed.bias, installed.threshold) == (model.bias, model.threshold)
 
 
 def test_rule_is_the_default_and_computes_no_features() -> None:

@@ -18,7 +18,7 @@ PACKAGE_SOURCES = {
     "lab": ("importance_lab",),
 }
 # What only the offline lab uses: the runtime's manifest and setup.py never name them.
-LAB_ONLY = ("sklearn", "matplotlib", "sumo", "ray", "playwright")
+LAB_ONLY = ("sklearn", "scipy", "matplotlib", "sumo", "ray", "playwright")
 # Python modules that belong to a ROS package of a different name.
 ROS_MODULES = {
     "rclpy": "rclpy",
@@ -33,6 +33,7 @@ PYTHON_MODULES: dict[str, str | None] = {
     "numpy": "python3-numpy",
     "yaml": "python3-yaml",
     "sklearn": "python3-sklearn",
+    "scipy": "python3-scipy",
     "matplotlib": "python3-matplotlib",
     "torch": None,
     "rosbags": None,

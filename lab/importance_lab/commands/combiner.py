@@ -28,6 +28,9 @@ def register(parser: argparse.ArgumentParser) -> None:
                      help="node parameter YAMLs the features are computed with "
                      "(default: the installed calibration, as the node runs)")  # fmt: skip
     fit.add_argument("--node-name", default=NODE_NAME, help="node name in the YAML files")
+    fit.add_argument("--cache", type=Path,
+                     help="keep each scene's features here and reuse them while bag, labels, "
+                     "configuration and code are unchanged")  # fmt: skip
     fit.set_defaults(func=run_fit)
 
 
@@ -38,8 +41,8 @@ def run_fit(args: argparse.Namespace) -> int:
         print(f"cannot use --params-file: {err}", file=sys.stderr)
         return 2
     try:
-        train = collect(args.paths, config)
-        calibration = collect(args.calibration, config)
+        train = collect(args.paths, config, args.cache)
+        calibration = collect(args.calibration, config, args.cache)
         model = fit_combiner(train, calibration)
     except ValueError as err:
         print(f"combiner fit failed: {err}", file=sys.stderr)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
+from importance_lab.evaluation.cache import job_key
 from importance_lab.evaluation.calibrate import f1_threshold
 from importance_lab.evaluation.replay import ReplaySettings, replay_ticks
 from importance_lab.evaluation.runner import find_bags, load_scene_labels
@@ -27,7 +28,7 @@ from importance_node.estimator import ImportanceEstimator
 from importance_node.scoring.combine import Combined
 from importance_node.scoring.learned import FEATURES, MONOTONE, NAMES, LearnedCombiner
 
-L2 = 1e-3  # weight penalty per object: keeps rare features' weights finite
+L2 = 1e-2  # weight penalty: chosen by leave-one-set-out fits on the development sets
 
 
 class FeatureEstimator(ImportanceEstimator):
@@ -82,9 +83,27 @@ def scene_features(bag: Path, config: EstimatorConfig,
                    (labels.scene,))  # fmt: skip
 
 
-def collect(paths: Iterable[Path], config: EstimatorConfig) -> Samples:
+def cached_features(bag: Path, config: EstimatorConfig, cache: Path | None) -> Samples:
+    """:func:`scene_features`, kept in ``cache`` (keyed as ``importance eval --cache``
+    keys a replay: bag, labels, configuration, settings and code)."""
+    if cache is None:
+        return scene_features(bag, config)
+    key = job_key(bag, "combiner_features", config.to_flat(), ReplaySettings.from_node())
+    path = Path(cache) / f"{key}.npz"
+    if path.is_file():
+        with np.load(path) as data:
+            return Samples(data["x"], data["y"], (str(data["scene"]),))
+    got = scene_features(bag, config)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, x=got.x, y=got.y, scene=got.scenes[0])
+    tmp.replace(path)  # whole entries only
+    return got
+
+
+def collect(paths: Iterable[Path], config: EstimatorConfig, cache: Path | None = None) -> Samples:
     """:func:`scene_features` of every bag under ``paths``, stacked."""
-    parts = [scene_features(bag, config) for bag in find_bags(paths)]
+    parts = [cached_features(bag, config, cache) for bag in find_bags(paths)]
     if not parts:
         raise ValueError("no labelled bags found")
     return Samples(np.concatenate([p.x for p in parts]), np.concatenate([p.y for p in parts]),

@@ -1,0 +1,69 @@
+# The learned combiner (docs/combiner.md), written by 'importance combiner fit'.
+combiner:
+  version: 1
+  fitted_by: importance combiner fit
+  objects: 735
+  important: 66
+  fit_scenes:
+  - scene_2201_000
+  - scene_2201_001
+  - scene_2201_002
+  - scene_2201_003
+  - scene_2201_004
+  - scene_2201_005
+  - scene_2201_006
+  - scene_2201_007
+  - scene_2201_008
+  - scene_2201_009
+  - scene_2231_000
+  - scene_2231_001
+  - scene_2231_002
+  - scene_2231_003
+  - scene_2231_004
+  - scene_2231_005
+  - scene_2231_006
+  - scene_2231_007
+  - scene_2231_008
+  - scene_2231_009
+  - scene_2231_010
+  - scene_2231_011
+  - scene_2231_012
+  - scene_2231_013
+  - scene_2501_000
+  - scene_2501_001
+  - scene_2501_002
+  - scene_2501_003
+  - scene_2501_004
+  - scene_2501_005
+  - scene_2501_006
+  - scene_2501_007
+  - scene_2501_008
+  - scene_2501_009
+  - scene_2501_010
+  - scene_2501_011
+  calibration_scenes:
+  - scene_2511_000
+  - scene_2511_001
+  - scene_2511_002
+  - scene_2511_003
+  - scene_2511_004
+  - scene_2511_005
+  - scene_2511_006
+  - scene_2511_007
+  threshold: 0.20203241011236348
+  bias: -3.3664629820057566
+  weights:
+    removal: 0.46523439712731507
+    perturbation: 0.9402691913683102
+    perturbation_far: 0.12664311549790952
+    interaction: 0.8046321510488122
+    counterfactual: 1.1076327331989466
+    queue: 1.106173766911423
+    closeness: 0.5170420877136006
+    pedestrian_proximity: 0.049699676343915804
+    pedestrian: -0.1616613949899203
+    speed: -0.01987342762471316
+    route_ahead: 0.49374961049334004
+    route_oncoming: 0.011657401231667043
+    route_entering: 0.013219384310831188
+    unrelated: -0.38021827749865933
