@@ -205,7 +205,9 @@ class ImportanceEstimator:
             road = road_relation(inputs, clean.route_ego, is_ped, cfg.road)
         if self.learned is None:
             return combine(raw, distance, is_ped, cfg, road)
-        relation = road or road_relation(inputs, clean.route_ego, is_ped, cfg.road)
+        relation = (
+            road if road is not None else road_relation(inputs, clean.route_ego, is_ped, cfg.road)
+        )
         speed = np.hypot(inputs.velocities[:, 0], inputs.velocities[:, 1])
         return combine(raw, distance, is_ped, cfg, road, Learned(self.learned, relation, speed))
 
