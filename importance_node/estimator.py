@@ -31,12 +31,14 @@ Conventions (see also :mod:`importance_node.core.config`):
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import torch
 
 from importance_node.core.batch import BoolArray, RawScores, ScoringInput
+from importance_node.core.coasting import Coasted, CoastedTracks, with_coasted
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.geometry import ego_to_world, heading_path, rotate_to_ego, route_path
 from importance_node.core.history import ObjectHistories
@@ -101,24 +103,38 @@ class ImportanceEstimator:
         self.timer = timer
         self.planner: Planner = make_planner(self.config)
         self.histories = ObjectHistories(self.config.history)
+        self.coasting = CoastedTracks(self.config.tracking)
 
     def reset(self) -> None:
-        """Forget all object histories."""
+        """Forget all object histories and coasted tracks."""
         self.histories.reset()
+        self.coasting.reset()
 
     def step(self, tick: TickInput) -> ImportanceResult:
         """Score every object of ``tick``; raises InvalidInputError on a bad tick."""
         watch = _Stopwatch(self.timer)
         clean = clean_tick(tick, self.config.input)  # 1. validate
+        self._check_stamp(tick, clean)
+        coasted = self.coasting.predict(
+            tick.stamp_ns, set(tick.objects.ids), tick.ego, self.config.input.max_range
+        )
+        tick, clean = with_coasted(tick, clean, coasted)
         watch.lap("validate")
         valid = [i for i, r in enumerate(clean.skipped) if r is None]
-        inputs = self._scoring_input(tick, clean, valid)  # 2. history, 3. path
+        inputs = self._scoring_input(tick, clean, valid, len(coasted.unseen_s))  # 2., 3.
         watch.lap("history_path")
         raw = self.score(inputs)  # 4. score
         watch.lap("score")
-        result = self._result(tick, clean, valid, raw, inputs)  # 5. combine
+        result = self._result(tick, clean, valid, raw, inputs, coasted)  # 5. combine
         watch.lap("combine")
         return ImportanceResult(**{**result.__dict__, "timings_ms": watch.timings})
+
+    def _check_stamp(self, tick: TickInput, clean: CleanTick) -> None:
+        """Reset histories and tracks on a stamp not after the previous tick's."""
+        last = self.histories.last_stamp_ns
+        if last is not None and tick.stamp_ns <= last:
+            clean.diagnostics.append("stamp not after the previous tick: histories reset")
+            self.reset()
 
     def score(self, inputs: ScoringInput) -> RawScores:
         """Stage 4, batched (``importance_node.testing.reference`` loops)."""
@@ -126,21 +142,29 @@ class ImportanceEstimator:
             return score_batched(inputs, self.config, self.planner, self.device)
 
     def _velocities(
-        self, tick: TickInput, clean: CleanTick, valid: list[int]
+        self, tick: TickInput, clean: CleanTick, valid: list[int], n_coasted: int
     ) -> tuple[FloatArray, BoolArray]:
-        """(M, 2) ego-axis velocities (0 where unknown) and (M,) known flags."""
+        """(M, 2) ego-axis velocities (0 where unknown) and (M,) known flags.
+
+        The last ``n_coasted`` objects of ``tick`` are coasted tracks: their velocity is
+        the one they were last scored with, and they add nothing to the histories."""
         ids = [tick.objects.ids[i] for i in valid]
+        seen = [j for j, i in enumerate(valid) if i < len(tick.objects) - n_coasted]
         pose = tick.ego.pose
-        last = self.histories.last_stamp_ns
-        if last is not None and tick.stamp_ns <= last:
-            clean.diagnostics.append("stamp not after the previous tick: histories reset")
-            self.histories.reset()
-        self.histories.update(tick.stamp_ns, ids, ego_to_world(clean.boxes[valid, XY], pose))
+        self.histories.update(
+            tick.stamp_ns,
+            [ids[j] for j in seen],
+            ego_to_world(clean.boxes[valid][seen][:, XY], pose),
+        )
         vel = clean.velocities[valid].copy()
-        for j in np.flatnonzero(np.isnan(vel).any(axis=1)).tolist():  # the unknown ones
-            world = self.histories.velocity(ids[j])
+        for j in np.flatnonzero(np.isnan(vel[seen]).any(axis=1)).tolist():  # unknown ones
+            world = self.histories.velocity(ids[seen[j]])
             if world is not None:
-                vel[j] = rotate_to_ego(world[None], float(pose[PoseIndex.YAW]))[0]
+                vel[seen[j]] = rotate_to_ego(world[None], float(pose[PoseIndex.YAW]))[0]
+        self.coasting.observe(
+            tick.stamp_ns, [ids[j] for j in seen], [int(clean.classes[valid[j]]) for j in seen],
+            clean.boxes[valid][seen], vel[seen], tick.ego,
+        )  # fmt: skip
         known: BoolArray = np.asarray(~np.isnan(vel).any(axis=1), dtype=bool)
         if (~known).any():
             clean.diagnostics.append(
@@ -148,9 +172,11 @@ class ImportanceEstimator:
             )
         return np.where(known[:, None], vel, 0.0), known
 
-    def _scoring_input(self, tick: TickInput, clean: CleanTick, valid: list[int]) -> ScoringInput:
+    def _scoring_input(
+        self, tick: TickInput, clean: CleanTick, valid: list[int], n_coasted: int = 0
+    ) -> ScoringInput:
         cfg = self.config.planner
-        vel, known = self._velocities(tick, clean, valid)
+        vel, known = self._velocities(tick, clean, valid, n_coasted)
         boxes = clean.boxes[valid]
         speed = np.hypot(vel[:, 0], vel[:, 1])
         yaw = np.stack([np.cos(boxes[:, BoxIndex.YAW]), np.sin(boxes[:, BoxIndex.YAW])], axis=1)
@@ -172,9 +198,13 @@ class ImportanceEstimator:
         if path is None:
             path = heading_path(ego_speed, float(tick.ego.yaw_rate), length, cfg.path_step)
         rates = self._yaw_rates(tick, valid) if self.config.perturbation.turn_forecast else None
+        own = None
+        if n_coasted:
+            own = np.array([i < len(tick.objects) - n_coasted for i in valid], dtype=bool)
         return ScoringInput(
-            clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings, rates
-        )
+            clean.points, path, cfg.path_step, ego_speed, boxes, vel, known, headings, rates,
+            own,
+        )  # fmt: skip
 
     def _yaw_rates(self, tick: TickInput, valid: list[int]) -> FloatArray:
         """(M,) clamped history yaw rates, 0 where a track is too short or too slow."""
@@ -184,7 +214,7 @@ class ImportanceEstimator:
 
     def _result(
         self, tick: TickInput, clean: CleanTick, valid: list[int], raw: RawScores,
-        inputs: ScoringInput | None = None,
+        inputs: ScoringInput | None = None, coasted: Coasted | None = None,
     ) -> ImportanceResult:  # fmt: skip
         cfg = self.config
         boxes = clean.boxes[valid]
@@ -199,12 +229,17 @@ class ImportanceEstimator:
         scores: list[ObjectScore] = []
         explanations: dict[str, Explanation] = {}
         slot = {i: j for j, i in enumerate(valid)}
+        coasted = coasted or Coasted.empty()
+        first_coasted = len(tick.objects) - len(coasted.unseen_s)
         for i, oid in enumerate(tick.objects.ids):
             if i not in slot:
                 scores.append(_skipped_score(oid, clean, i))
                 continue
             j = slot[i]
-            scores.append(cols.score(oid, clean.classes[i], j, comb.causes[j], cfg.threshold))
+            score = cols.score(oid, clean.classes[i], j, comb.causes[j], cfg.threshold)
+            if i >= first_coasted:
+                score = replace(score, unseen_s=float(coasted.unseen_s[i - first_coasted]))
+            scores.append(score)
             explanations[oid] = cols.explanation(raw, j)
         return ImportanceResult(
             stamp_ns=int(tick.stamp_ns),
@@ -214,6 +249,7 @@ class ImportanceEstimator:
             threshold=cfg.threshold,
             explanations=explanations,
             diagnostics=tuple(clean.diagnostics),
+            coasted=coasted.objects,
         )
 
 

@@ -27,6 +27,7 @@ from nav_msgs.msg import Path
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from importance_node.core.coasting import scored_boxes
 from importance_node.core.types import (
     Cause,
     Explanation,
@@ -69,7 +70,7 @@ NO_SIZE = (0.0, 0.0, 0.0)
 
 def importance_rows(result: ImportanceResult, objects: Objects) -> Iterator[Row]:
     """The fields of every published ``ObjectImportance``, in ``result.scores`` order."""
-    boxes = dict(zip(objects.ids, objects.boxes, strict=True))
+    boxes = scored_boxes(objects, result)
     for score in result.scores:
         box = boxes.get(score.id)
         pose: tuple[float, ...] = NO_POSE
@@ -177,7 +178,7 @@ def marker_array_from_result(
     clear.header.frame_id = frame_id
     clear.header.stamp = stamp_from_ns(stamp)
     markers = [clear]
-    boxes = dict(zip(objects.ids, objects.boxes, strict=True))
+    boxes = scored_boxes(objects, result)
     plan = _line(NS_PLAN, 0, result.ego_plan, frame_id, stamp)
     if plan is not None:
         plan.color = ColorRGBA(r=0.1, g=0.5, b=1.0, a=1.0)

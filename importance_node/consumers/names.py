@@ -110,3 +110,11 @@ def bearing_words(bearing_rad: float) -> str:
         return "somewhere"
     sector = round(math.degrees(bearing_rad) / 45.0) % len(_SECTORS)
     return _SECTORS[sector]
+
+
+def unseen_words(unseen_s: float) -> str:
+    """What a coasted track is in words (``ObjectScore.unseen_s`` > 0), e.g. ``"not seen
+    for 0.3 s, predicted"``; ``""`` for an object in the current object list."""
+    if not unseen_s > 0.0:
+        return ""
+    return f"not seen for {unseen_s:.1f} s, predicted"

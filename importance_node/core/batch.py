@@ -26,6 +26,10 @@ class ScoringInput:
     :param headings: (M, 2) unit directions each object's lane change starts from.
     :param yaw_rates: (M,) heading rates from the histories [rad/s] (0 where unknown),
         None unless ``perturbation.turn_forecast``.
+    :param own_points: (M,) False for an object that owns no LiDAR points (a coasted
+        track: what its predicted box holds is not known to be it): no removal
+        counterfactual, and no point in its box takes its speed as the planner's
+        leader; None: every object owns the points in its box.
     """
 
     points: FloatArray
@@ -37,6 +41,7 @@ class ScoringInput:
     has_velocity: BoolArray
     headings: FloatArray
     yaw_rates: FloatArray | None = None
+    own_points: BoolArray | None = None
 
 
 @dataclass(frozen=True)

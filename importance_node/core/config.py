@@ -323,6 +323,26 @@ class HistoryConfig:
 
 
 @dataclass(frozen=True)
+class TrackingConfig:
+    """Track coasting, as the tracking front-end of a driving stack does it.
+
+    An object that leaves the object list is kept for up to ``coast_s`` after it was
+    last in it: its box is predicted at its last velocity (constant velocity, heading
+    kept), it owns no LiDAR points (no removal score), and it is scored like any other
+    object with ``ObjectScore.unseen_s`` > 0. An id that comes back takes over its track
+    again. 0 switches coasting off (the object is gone when the list drops it).
+    """
+
+    coast_s: float = param(
+        0.5, "an object missing from the object list is kept, predicted, this long (0: off)",
+        "s", 0.0, 5.0,
+    )  # fmt: skip
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "tracking")
+
+
+@dataclass(frozen=True)
 class InputConfig:
     """Input plausibility limits: objects beyond them are skipped with a reason."""
 
@@ -417,6 +437,7 @@ class EstimatorConfig:
     interaction: InteractionConfig = field(default_factory=InteractionConfig)
     normalization: NormalizationConfig = field(default_factory=NormalizationConfig)
     history: HistoryConfig = field(default_factory=HistoryConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
     input: InputConfig = field(default_factory=InputConfig)
     road: RoadConfig = field(default_factory=RoadConfig)
 

@@ -165,6 +165,9 @@ class ObjectScore:
     (``OBJECT_FORECAST`` / ``NONE`` for the unperturbed ones; ``NONE`` when no conflict).
     ``interaction`` is the weighted interaction score that enters the max, in [0, 1] (0
     when ``interaction.enabled`` is off), ``interaction_raw`` its raw value (0 when off).
+    ``unseen_s`` is 0 for an object of the tick's object list; > 0 for a coasted track
+    (``tracking.coast_s``): the seconds since it was last in the list, its box predicted
+    at its last velocity and no LiDAR points its own (no removal score).
     """
 
     id: str
@@ -185,6 +188,12 @@ class ObjectScore:
     ego_variant: Cause = Cause.NONE
     interaction: float = 0.0
     interaction_raw: float = 0.0
+    unseen_s: float = 0.0
+
+    @property
+    def coasted(self) -> bool:
+        """True for a track kept while missing from the object list (predicted box)."""
+        return self.unseen_s > 0.0
 
 
 @dataclass(frozen=True)
@@ -206,7 +215,8 @@ class ImportanceResult:
     """Output of one tick.
 
     :param stamp_ns: the input's stamp.
-    :param scores: one :class:`ObjectScore` per input object, in input order.
+    :param scores: one :class:`ObjectScore` per input object, in input order, then one
+        per coasted track (``unseen_s`` > 0), in the order of ``coasted``.
     :param ego_plan: (K, 2) factual ego plan in the ego frame [m], waypoint k at
         ``(k + 1) * dt``.
     :param plan_dt: [s] waypoint spacing.
@@ -215,6 +225,8 @@ class ImportanceResult:
     :param diagnostics: human-readable notes about rejected or skipped input.
     :param timings_ms: stage name -> wall time [ms], measured by the caller-supplied timer
         only if one was passed to the estimator (the core reads no clock otherwise).
+    :param coasted: the coasted tracks' predicted boxes (ego frame) and velocities, for
+        a publisher that needs their boxes (the input objects do not have them).
     """
 
     stamp_ns: int
@@ -225,3 +237,4 @@ class ImportanceResult:
     explanations: dict[str, Explanation] = field(default_factory=dict)
     diagnostics: tuple[str, ...] = ()
     timings_ms: dict[str, float] = field(default_factory=dict)
+    coasted: Objects = field(default_factory=Objects.empty)

@@ -99,12 +99,17 @@ def removal_members(inputs: ScoringInput, config: EstimatorConfig) -> tuple[IntA
     """
     rc = config.removal
     if rc.ground_points:
-        return geometry.box_membership(inputs.points, inputs.boxes, rc.margin, rc.grid_cell)
-    above = np.flatnonzero(inputs.points[:, 2] > config.planner.ground_clearance)
-    # take(axis=0): the same rows as points[above] at a quarter of the cost
-    kept = inputs.points.take(above, axis=0)
-    obj, pt = geometry.box_membership(kept, inputs.boxes, rc.margin, rc.grid_cell)
-    return obj, above[pt]
+        obj, pt = geometry.box_membership(inputs.points, inputs.boxes, rc.margin, rc.grid_cell)
+    else:
+        above = np.flatnonzero(inputs.points[:, 2] > config.planner.ground_clearance)
+        # take(axis=0): the same rows as points[above] at a quarter of the cost
+        kept = inputs.points.take(above, axis=0)
+        obj, pt = geometry.box_membership(kept, inputs.boxes, rc.margin, rc.grid_cell)
+        pt = above[pt]
+    if inputs.own_points is not None and not inputs.own_points.all():
+        owned = inputs.own_points[obj]
+        obj, pt = obj[owned], pt[owned]
+    return obj, pt
 
 
 def removal_batch(

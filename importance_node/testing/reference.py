@@ -58,7 +58,8 @@ def _leader(
     if best_p is None or best_dir is None:
         return math.inf, 0.0
     for j, box in enumerate(scene.boxes):
-        if in_box(best_p[None], box, margin)[0]:
+        owns = scene.own_points is None or bool(scene.own_points[j])
+        if owns and in_box(best_p[None], box, margin)[0]:
             return best_s - front, max(float(scene.velocities[j] @ best_dir), 0.0)
     return best_s - front, 0.0
 
@@ -193,7 +194,8 @@ class ReferenceEstimator(ImportanceEstimator):
             inside = in_box(scene.points, scene.boxes[j], cfg.removal.margin)
             if not cfg.removal.ground_points:
                 inside &= scene.points[:, 2] > cfg.planner.ground_clearance
-            if cfg.removal.enabled and inside.sum() >= cfg.removal.min_points:
+            owns = scene.own_points is None or bool(scene.own_points[j])
+            if cfg.removal.enabled and owns and inside.sum() >= cfg.removal.min_points:
                 cf_plans[j] = reference_plan(scene.points[~inside], scene, cfg)
                 sq = float(((plan - cf_plans[j]) ** 2).sum())
                 raw[j] = sq if cfg.removal.norm == "squared" else math.sqrt(sq)
