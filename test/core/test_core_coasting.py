@@ -141,8 +141,9 @@ def test_a_stamp_going_back_resets_the_tracks_with_the_histories():
 def test_prediction_beyond_the_input_range_ends_the_track():
     cfg = _config(1.0).replace_flat({"input.max_range": 20.0})
     est = ImportanceEstimator(cfg)
-    tick = make_tick([Actor("leaving", 19.5, 0.0, velocity=(5.0, 0.0)), FAR], stamp_ns=S)
-    est.step(dataclasses.replace(tick, objects=_without(tick, "far", S).objects))
+    near = Actor("near", 8.0, 4.0)
+    tick = make_tick([Actor("leaving", 19.5, 0.0, velocity=(5.0, 0.0)), near], stamp_ns=S)
+    est.step(tick)
     result = est.step(_without(tick, "leaving", S + 200_000_000))
     assert "leaving" not in _by_id(result)
     assert not any("skipped" in d for d in result.diagnostics)  # not refused: ended
