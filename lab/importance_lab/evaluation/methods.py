@@ -72,6 +72,7 @@ class ObjectRecord:
     interaction_raw: float | None = None
     cause: str | None = None
     time_to_conflict: float | None = None
+    unseen_s: float | None = None
     detected: bool = True
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from importance_lab.evaluation import methods as m
+from importance_node.consumers.names import unseen_words
 
 RECORD_COLUMNS = tuple(f.name for f in dataclasses.fields(m.ObjectRecord))
 SPLITS = ("all", "vehicles", "pedestrians")
@@ -115,6 +116,8 @@ def explain(record: m.ObjectRecord, threshold: float) -> str:
     if not r.detected:
         return "missed by perception at its annotation frame (scored 0 by every method)"
     parts = [f"importance {r.importance:.3f} (threshold {threshold:.3g})"]
+    if r.unseen_s:
+        parts.append(unseen_words(r.unseen_s))
     if r.removal_raw is not None:
         rs = "no LiDAR point (no removal row)" if _nan(r.removal_raw) else f"{r.removal_raw:.3g} m"
         parts.append(f"removal {rs} -> {_opt(r.removal)}")

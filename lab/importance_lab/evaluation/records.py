@@ -7,8 +7,10 @@ labels, drops ignored objects (paper rule) and raises :class:`MissingFrameError`
 
 A bag perturbed by a perception profile (:mod:`importance_lab.perception`) publishes other
 ids than its labels name; its association (true id -> published id, None when missed)
-joins them, and a missed labelled object becomes a record scored 0 (``detected`` False),
-never a dropped one.
+joins them. A labelled object missed at its annotation frame is scored under the last id
+perception published it with when the estimator's result there still holds that id (a
+coasted track, ``tracking.coast_s``); otherwise it becomes a record scored 0 (``detected``
+False), never a dropped one.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ class ScoreDetails:
         components in [0, 1]; ``interaction_raw`` the raw interaction score (0 when off).
     :param cause: the :class:`~importance_node.core.types.Cause` name, lower case.
     :param time_to_conflict: [s], NaN when no conflict.
+    :param unseen_s: 0, or for a coasted track the seconds since perception last
+        published it (its box predicted).
     """
 
     removal: float
@@ -41,6 +45,7 @@ class ScoreDetails:
     interaction_raw: float
     cause: str
     time_to_conflict: float
+    unseen_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,8 @@ class ObjectOutput:
 FrameOutputs = dict[int, dict[str, ObjectOutput]]
 # stamp of an object list -> true id -> published id (None: missed by perception)
 Association = dict[int, dict[str, str | None]]
+# labelled id -> (published id at the annotation frame, last published id up to it)
+Published = dict[str, tuple[str | None, str | None]]
 
 
 # What a missed object "gets": nothing was computed for it (distance unknown, NaN scores).
@@ -76,10 +83,12 @@ def as_float32(value: float) -> float:
 
 
 def _published_ids(labels: SceneLabels, association: Association | None,
-                   source: str) -> dict[int, dict[str, str | None]]:  # fmt: skip
-    """Per annotation stamp: labelled id -> the id its object was published under."""
+                   source: str) -> dict[int, Published]:  # fmt: skip
+    """Per annotation stamp: labelled id -> (the id its object was published under, None
+    when missed; the last id it was published under up to then, None if never)."""
     if association is None:
-        return {s: {r.object_id: r.object_id for r in labels.rows} for s in labels.stamps}
+        return {s: {r.object_id: (r.object_id, r.object_id) for r in labels.rows}
+                for s in labels.stamps}  # fmt: skip
     if not association:
         raise MissingObjectError(f"{source}: the perception association is empty")
     stamps = sorted(association)
@@ -95,8 +104,24 @@ def _published_ids(labels: SceneLabels, association: Association | None,
                 f"{source}: labelled object(s) {', '.join(unknown)} of scene {labels.scene} "
                 f"are not in the perception association at {nearest}"
             )
-        out[s] = ids
+        earlier = [association[t] for t in reversed(stamps) if t <= nearest]
+        out[s] = {k: (v, _last_published(k, earlier)) for k, v in ids.items()}
     return out
+
+
+def _last_published(true_id: str, lists: list[dict[str, str | None]]) -> str | None:
+    """The id ``true_id`` was last published under in ``lists`` (newest first)."""
+    return next((ids[true_id] for ids in lists if ids.get(true_id) is not None), None)
+
+
+def _seen_as(ids: tuple[str | None, str | None], frame: dict[str, ObjectOutput]) -> str | None:
+    """The id a labelled object is scored under at its annotation frame: the one it was
+    published under there, else (missed there) its last one if the estimator still
+    coasts that track; None when neither (the object is scored 0)."""
+    now, last = ids
+    if now is not None:
+        return now
+    return last if last is not None and last in frame else None
 
 
 def scene_records(
@@ -120,7 +145,7 @@ def scene_records(
     absent = [
         f"{r.object_id}@{r.annotation_stamp_ns}"
         for r in labels.rows
-        if (p := published[r.annotation_stamp_ns][r.object_id]) is not None
+        if (p := published[r.annotation_stamp_ns][r.object_id][0]) is not None
         and p not in outputs[r.annotation_stamp_ns]
     ]
     if absent:
@@ -133,8 +158,9 @@ def scene_records(
         label = r.label
         if label is None:
             continue
-        seen_as = published[r.annotation_stamp_ns][r.object_id]
-        out = MISSED if seen_as is None else outputs[r.annotation_stamp_ns][seen_as]
+        frame = outputs[r.annotation_stamp_ns]
+        seen_as = _seen_as(published[r.annotation_stamp_ns][r.object_id], frame)
+        out = MISSED if seen_as is None else frame[seen_as]
         extra = dataclasses.asdict(out.details) if out.details is not None else {}
         records.append(
             ObjectRecord(

@@ -28,6 +28,7 @@ from importance_lab.evaluation.records import (
     ScoreDetails,
     as_float32,
 )
+from importance_node.core.coasting import scored_boxes
 from importance_node.core.config import EstimatorConfig
 from importance_node.core.types import ImportanceResult, InvalidInputError, TickInput
 from importance_node.estimator import ImportanceEstimator
@@ -76,7 +77,7 @@ class Replay:
 
 def frame_outputs(tick: TickInput, result: ImportanceResult) -> dict[str, ObjectOutput]:
     """Per object id: distance from the tick's box, and the estimator's scores."""
-    boxes = dict(zip(tick.objects.ids, tick.objects.boxes, strict=True))
+    boxes = scored_boxes(tick.objects, result)
     out = {}
     for s in result.scores:
         box = boxes[s.id]
@@ -93,6 +94,7 @@ def frame_outputs(tick: TickInput, result: ImportanceResult) -> dict[str, Object
                 interaction_raw=float(s.interaction_raw),
                 cause=s.cause.name.lower(),
                 time_to_conflict=float(s.time_to_conflict),
+                unseen_s=float(s.unseen_s),
             ),
         )
     return out

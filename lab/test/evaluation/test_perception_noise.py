@@ -1,6 +1,6 @@
 """``importance scenes perturb --perception-noise``: the bag transform is deterministic,
 honours its profile's rates, refuses bad profiles clearly, and the evaluation scores a
-missed object 0 instead of dropping it."""
+missed object 0 instead of dropping it (or under its coasted track)."""
 
 from __future__ import annotations
 
@@ -16,8 +16,10 @@ import yaml
 from rosbags.highlevel import AnyReader
 
 from importance_lab.bag.contract import TOPIC_OBJECTS
+from importance_lab.bag.labels import LabelRow, SceneLabels
 from importance_lab.cli import main
 from importance_lab.evaluation import methods as m
+from importance_lab.evaluation.records import ObjectOutput, ScoreDetails, scene_records
 from importance_lab.evaluation.runner import Job, run_job
 from importance_lab.evaluation.tables import build_table
 from importance_lab.perception.bag import perturb_bag, perturb_folder
@@ -266,3 +268,33 @@ def test_inverse_distance_scores_a_missed_object_zero():
     ]
     np.testing.assert_array_equal(m.scored(m.inverse_distance, recs), [1.0, 0.0, 0.0])
     np.testing.assert_array_equal(m.scored(m.everything_important, recs), [1.0, 1.0, 0.0])
+
+
+def test_a_missed_object_is_scored_under_its_coasted_track():
+    """Missed at its annotation frame: scored under the last id perception published it
+    with when the result there holds that id (coasted); else 0, never dropped."""
+    rows = tuple(
+        LabelRow("s", 300, oid, "vehicle", marks, 4)
+        for oid, marks in (("1", 4), ("2", 0), ("3", 4), ("4", 0))
+    )
+    labels = SceneLabels(Path("s.labels.csv"), "s", rows)
+    association = {
+        100: {"1": "11", "2": "12", "3": None, "4": "14"},
+        200: {"1": "21", "2": "12", "3": None, "4": None},  # "1" switched its id to 21
+        300: {"1": None, "2": None, "3": None, "4": None},  # perception missed them all
+    }
+    coasted = ScoreDetails(0.0, 0.4, 0.0, 0.1, 0.1, "object_hard_stop", 2.0, unseen_s=0.1)
+    outputs = {300: {"21": ObjectOutput(12.0, 0.8, math.nan, -8.0, coasted),
+                     "11": ObjectOutput(30.0, 0.2, math.nan, -20.0)}}  # fmt: skip
+    recs = {r.object_id: r for r in scene_records(labels, outputs, "s", association)}
+    assert list(recs) == ["1", "2", "3", "4"]
+    one = recs["1"]  # its last id (21, not 11) is coasted at the annotation frame
+    assert one.detected and one.importance == 0.8 and one.distance == 12.0
+    assert one.unseen_s == 0.1
+    for oid in ("2", "4"):  # last ids 12 and 14: no longer coasted there
+        assert not recs[oid].detected and recs[oid].importance == 0.0
+    assert not recs["3"].detected  # never published
+    # the baselines see the coasted track too (Inverse Distance by its predicted box)
+    np.testing.assert_array_equal(
+        m.scored(m.everything_important, list(recs.values())), [1.0, 0.0, 0.0, 0.0]
+    )
