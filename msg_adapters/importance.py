@@ -61,9 +61,9 @@ def message_time_to_conflict(score: ObjectScore) -> float:
 
 
 # One published object: id, class, pose (x, y, z, qx, qy, qz, qw), size (x, y, z),
-# importance, important, removal, perturbation, cause, time_to_conflict.
+# importance, important, removal, perturbation, cause, time_to_conflict, unseen_s.
 Row = tuple[str, int, tuple[float, ...], tuple[float, ...], float, bool, float, float, int,
-            float]  # fmt: skip
+            float, float]  # fmt: skip
 NO_POSE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # message defaults (identity orientation)
 NO_SIZE = (0.0, 0.0, 0.0)
 
@@ -81,7 +81,7 @@ def importance_rows(result: ImportanceResult, objects: Objects) -> Iterator[Row]
         yield (
             score.id, int(score.object_class), pose, size, float(score.importance),
             bool(score.important), float(score.removal), float(score.perturbation),
-            int(score.cause), message_time_to_conflict(score),
+            int(score.cause), message_time_to_conflict(score), float(score.unseen_s),
         )  # fmt: skip
 
 
@@ -93,16 +93,15 @@ def object_importance_array_from_result(
     msg.header.frame_id = frame_id
     msg.header.stamp = stamp_from_ns(result.stamp_ns)
     msg.threshold = float(result.threshold)
-    for ident, cls, pose, size, imp, important, removal, pert, cause, ttc in importance_rows(
-        result, objects
-    ):
+    rows = importance_rows(result, objects)
+    for ident, cls, pose, size, imp, important, removal, pert, cause, ttc, unseen in rows:
         item = ObjectImportance(id=ident, object_class=cls)
         p, o = item.pose.position, item.pose.orientation
         p.x, p.y, p.z, o.x, o.y, o.z, o.w = pose
         item.size.x, item.size.y, item.size.z = size
         item.importance, item.important = imp, important
         item.removal_score, item.perturbation_score = removal, pert
-        item.cause, item.time_to_conflict = cause, ttc
+        item.cause, item.time_to_conflict, item.unseen_s = cause, ttc, unseen
         msg.objects.append(item)
     return msg
 

@@ -19,7 +19,7 @@ from msg_adapters.importance import importance_rows
 
 _HEADER = b"\x00\x01\x00\x00"  # CDR little endian, no options
 _F32_MAX = 3.4028234663852886e38
-_OBJECT = struct.Struct("<10dfB3xffB3xf")  # pose, size, importance ... time_to_conflict
+_OBJECT = struct.Struct("<10dfB3xffB3xff")  # pose, size, importance ... unseen_s
 
 
 def _check_f32(name: str, value: float) -> None:
@@ -63,12 +63,13 @@ def object_importance_array_cdr(
     out.put(struct.pack("<f", threshold))
     rows = list(importance_rows(result, objects))
     out.put(struct.pack("<I", len(rows)))
-    for ident, cls, pose, size, imp, important, removal, pert, cause, ttc in rows:
+    for ident, cls, pose, size, imp, important, removal, pert, cause, ttc, unseen in rows:
         out.string(ident)
         out.put(struct.pack("<B", cls))
         out.align(8)
         for name, value in (("importance", imp), ("removal_score", removal),
-                            ("perturbation_score", pert), ("time_to_conflict", ttc)):  # fmt: skip
+                            ("perturbation_score", pert), ("time_to_conflict", ttc),
+                            ("unseen_s", unseen)):  # fmt: skip
             _check_f32(name, value)
-        out.put(_OBJECT.pack(*pose, *size, imp, important, removal, pert, cause, ttc))
+        out.put(_OBJECT.pack(*pose, *size, imp, important, removal, pert, cause, ttc, unseen))
     return _HEADER + b"".join(out.parts)

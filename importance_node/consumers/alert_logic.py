@@ -32,7 +32,7 @@ from enum import IntEnum
 from itertools import pairwise
 
 from importance_node.consumers.accounting import newer
-from importance_node.consumers.names import bearing_words, cause_words, class_words
+from importance_node.consumers.names import bearing_words, cause_words, class_words, unseen_words
 
 # The node checks for silence this often [s]; with stale_margin <= MAX_STALE_MARGIN a
 # silent estimator is reported within 300 ms of the tick it missed.
@@ -106,6 +106,7 @@ class AlertObject:
     time_to_conflict: float
     x: float
     y: float
+    unseen_s: float = 0.0  # > 0: a coasted track, its position predicted
 
     @property
     def distance(self) -> float:
@@ -176,6 +177,8 @@ def alert_text(level: Level, obj: AlertObject | None, active: int = 0) -> str:
     if math.isfinite(obj.time_to_conflict):
         ttc = obj.time_to_conflict
         text += f", conflict in {ttc:.1f} s" if ttc < 100 else ", conflict in over 99 s"
+    if obj.unseen_s > 0.0:
+        text += f", {unseen_words(obj.unseen_s)}"
     if active > 1:
         text += f" (+{active - 1} more)"
     return text

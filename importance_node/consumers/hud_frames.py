@@ -22,7 +22,7 @@ import math
 import unicodedata
 from typing import Any
 
-from importance_node.consumers.names import cause_name, cause_words, class_words
+from importance_node.consumers.names import cause_name, cause_words, class_words, unseen_words
 from importance_node.consumers.wire import plan_xy, stamp_ns
 
 LEVEL_NAMES = ("NONE", "ADVISORY", "CAUTION", "WARNING", "STALE")
@@ -73,6 +73,7 @@ def object_entry(item: Any) -> dict[str, Any]:
         "cause_name": cause_name(cause),
         "cause_words": cause_words(cause, object_class),
         "ttc": finite(item.time_to_conflict, 0.0, MAX_TTC_S),
+        "unseen_words": unseen_words(finite(item.unseen_s, 0.0, MAX_TTC_S) or 0.0),
     }
 
 

@@ -20,10 +20,12 @@ def stamp_ns(header: Any) -> int:
 def alert_object(item: Any) -> AlertObject:
     """One ``ObjectImportance`` as an :class:`AlertObject`: an importance that is not a
     number in [0, 1] reads as 0 (never raises), a time to conflict that is not a finite
-    number >= 0 as NaN (no conflict), a non-finite position stays NaN (distance unknown)."""
+    number >= 0 as NaN (no conflict), a non-finite position stays NaN (distance unknown),
+    an ``unseen_s`` that is not a finite number >= 0 as 0 (a listed object)."""
     p = item.pose.position
     importance = float(item.importance)
     ttc = float(item.time_to_conflict)
+    unseen = float(item.unseen_s)
     return AlertObject(
         id=str(item.id),
         object_class=int(item.object_class),
@@ -32,6 +34,7 @@ def alert_object(item: Any) -> AlertObject:
         time_to_conflict=ttc if 0.0 <= ttc < math.inf else math.nan,
         x=float(p.x),
         y=float(p.y),
+        unseen_s=unseen if 0.0 <= unseen < math.inf else 0.0,
     )
 
 

@@ -20,6 +20,7 @@ from msg_adapters.importance import object_importance_array_from_result
 from msg_adapters.importance_cdr import object_importance_array_cdr
 
 RNG = np.random.default_rng(11)
+COASTED_BOX = np.array([12.5, -3.0, 0.8, 4.4, 1.9, 1.5, 0.2])
 
 
 def _case(n: int) -> tuple[ImportanceResult, Objects]:
@@ -31,16 +32,29 @@ def _case(n: int) -> tuple[ImportanceResult, Objects]:
     for i, ident in enumerate(ids):
         cause = Cause(int(RNG.integers(0, len(Cause))))
         scores.append(ObjectScore(
-            id=ident if i != 1 else "not-in-objects", object_class=ObjectClass(int(i % 4)),
+            id={1: "not-in-objects", 2: "coasted"}.get(i, ident),
+            object_class=ObjectClass(int(i % 4)), unseen_s=0.35 if i == 2 else 0.0,
             importance=float(RNG.uniform()), important=bool(i % 2), removal=float(RNG.uniform()),
             perturbation=float(RNG.uniform()), removal_raw=1.0, perturbation_raw=-3.0,
             proximity=0.0, cause=cause, conflict_index=3,
             time_to_conflict=float(RNG.uniform(0, 8)) if i % 4 else math.nan, distance=9.0,
         ))  # fmt: skip
+    coasted = Objects(("coasted",), np.ones(1, np.int64), COASTED_BOX[None], np.ones((1, 2)))
     result = ImportanceResult(stamp_ns=1_700_000_123_456_789_012, scores=tuple(scores),
                               ego_plan=np.zeros((16, 2)), plan_dt=0.25,
-                              threshold=0.65)  # fmt: skip
+                              threshold=0.65, coasted=coasted)  # fmt: skip
     return result, objects
+
+
+def test_a_coasted_track_is_published_with_its_predicted_box_and_unseen_s() -> None:
+    result, objects = _case(4)
+    msg = object_importance_array_from_result(result, objects, "ego")
+    item = msg.objects[2]
+    assert item.id == "coasted" and item.unseen_s == pytest.approx(0.35)
+    assert [item.pose.position.x, item.pose.position.y, item.size.x] == pytest.approx(
+        [COASTED_BOX[0], COASTED_BOX[1], COASTED_BOX[3]]
+    )
+    assert all(o.unseen_s == 0.0 for i, o in enumerate(msg.objects) if i != 2)
 
 
 def _fields(msg: object) -> list[object]:

@@ -80,3 +80,21 @@ def test_bearing_words(degrees: float, words: str) -> None:
 
 def test_bearing_words_of_nan() -> None:
     assert names.bearing_words(math.nan) == "somewhere"
+
+
+def test_a_coasted_track_is_said_to_be_predicted_in_the_alert_and_on_the_hud() -> None:
+    from importance_node.consumers.alert_logic import alert_text
+    from importance_node.consumers.hud_frames import object_entry
+    from importance_node.consumers.wire import alert_object
+
+    item = ObjectImportance(id="7", object_class=1, importance=0.9, cause=2, unseen_s=0.35)
+    item.pose.position.x = 12.0
+    assert names.unseen_words(0.35) == "not seen for 0.3 s, predicted"  # 0.35 -> 0.3 (even)
+    text = alert_text(Level.ADVISORY, alert_object(item))
+    assert text.endswith(", not seen for 0.3 s, predicted")
+    assert object_entry(item)["unseen_words"] == "not seen for 0.3 s, predicted"
+    item.unseen_s = 0.0  # an object of the object list: no words
+    assert "not seen" not in alert_text(Level.ADVISORY, alert_object(item))
+    assert object_entry(item)["unseen_words"] == ""
+    item.unseen_s = math.nan  # a bad value reads as a listed object
+    assert alert_object(item).unseen_s == 0.0

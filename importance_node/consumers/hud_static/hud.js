@@ -40,6 +40,9 @@ function colour(importance, important) {
 
 function ttcText(ttc) { return ttc === null ? "" : `, TTC ${ttc.toFixed(1)} s`; }
 
+// A coasted track (missing from the object list for a moment): say it is predicted.
+function unseenText(o) { return o.unseen_words ? `, ${o.unseen_words}` : ""; }
+
 function importanceText(v) { return v === null ? "?" : v.toFixed(2); }
 
 function placed(o) { return o.x !== null && o.y !== null; }
@@ -84,7 +87,7 @@ function drawScene(frame) {
     const r = Math.hypot(o.x, o.y);
     const k = r > hud.viewRange * 0.95 ? hud.viewRange * 0.95 / r : 1;
     const [cx, cy] = px(o.x * k, o.y * k);
-    let text = `${o.class_words} ${o.id}: ${o.cause_words}${ttcText(o.ttc)}`;
+    let text = `${o.class_words} ${o.id}: ${o.cause_words}${ttcText(o.ttc)}${unseenText(o)}`;
     if (k < 1) {
       text += ` (${r.toFixed(0)} m)`;
       ctx.fillStyle = colour(o.importance, true);
@@ -103,7 +106,7 @@ function drawSide(frame) {
     li.dataset.id = o.id;
     li.dataset.cause = o.cause_name;
     li.textContent = `${o.class_words} ${o.id} (${importanceText(o.importance)}): ` +
-      `${o.cause_words}${ttcText(o.ttc)}`;
+      `${o.cause_words}${ttcText(o.ttc)}${unseenText(o)}`;
     return li;
   }));
   const a = frame.alert;

@@ -58,3 +58,9 @@ uint8 cause
 # conflicts with the ego; NaN otherwise (CAUSE_NONE, CAUSE_REMOVAL, CAUSE_PROXIMITY,
 # CAUSE_ROUTE_*).
 float32 time_to_conflict
+
+# Seconds since perception last listed this object: 0 for an object of the input object
+# list; > 0 for a coasted track (the estimator's tracking.coast_s), kept while missing
+# from the list for a short while: its pose is predicted from its last velocity (heading
+# kept) and it owns no LiDAR points (removal_score 0).
+float32 unseen_s
