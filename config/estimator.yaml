@@ -122,7 +122,7 @@
         length: 5  # [ticks] kept per object id
         max_age: 1.0  # [s] older entries are dropped
       tracking:
-        coast_s: 0.5  # [s] an object missing from the object list is kept, predicted at its last velocity, this long (0: off)
+        coast_s: 0.7  # [s] an object missing from the object list is kept, predicted at its last velocity, this long (0: off)
       input:
         max_range: 150.0  # [m] objects farther are skipped
         max_box_size: 40.0  # [m]

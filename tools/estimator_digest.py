@@ -12,6 +12,10 @@ and a few options those leave at their defaults.
     .venv/bin/python tools/estimator_digest.py new.json
     .venv/bin/python tools/estimator_digest.py --compare old.json new.json
 
+``--only default/full,paper/full`` limits the configurations, ``--set KEY=VALUE`` changes
+a key in all of them (e.g. ``--set tracking.coast_s=0`` for the estimator without track
+coasting).
+
 Exit status 0 when the two digests are equal (or after writing one), 1 otherwise.
 """
 
@@ -27,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import yaml
 
 from importance_lab.evaluation.replay import replay_ticks
 from importance_lab.evaluation.variants import VARIANTS, variant_config
@@ -109,7 +114,15 @@ def digest(result: ImportanceResult) -> str:
 
     for score in result.scores:
         for field in dataclasses.fields(score):
-            add(getattr(score, field.name))
+            value = getattr(score, field.name)
+            # a listed object (unseen_s 0) hashes as before coasting existed
+            if field.name != "unseen_s" or value != 0.0:
+                add(value)
+    coasted = getattr(result, "coasted", None)  # None: a tree from before coasting
+    if coasted is not None and len(coasted):
+        add(coasted.ids)
+        add(coasted.boxes)
+        add(coasted.velocities)
     add(result.ego_plan)
     add((result.stamp_ns, result.plan_dt, result.threshold, result.diagnostics))
     for oid in sorted(result.explanations):
@@ -120,12 +133,15 @@ def digest(result: ImportanceResult) -> str:
     return h.hexdigest()
 
 
-def run_all(bags: Path) -> dict[str, str]:
+def run_all(bags: Path, only: list[str], changes: dict[str, str]) -> dict[str, str]:
     torch.set_num_threads(1)
     out: dict[str, str] = {}
     ticks = list(synthetic())
     bag_dirs = sorted(p for p in bags.iterdir() if (p / "metadata.yaml").exists())
     for name, config in configs().items():
+        if only and name not in only:
+            continue
+        config = config.replace_flat(changes)
         est = ImportanceEstimator(config)
         for k, (scene, tick) in enumerate(ticks):
             if k == 0 or ticks[k - 1][0] != scene:
@@ -155,10 +171,18 @@ def main() -> int:
     parser.add_argument("files", nargs="+", type=Path)
     parser.add_argument("--compare", action="store_true")
     parser.add_argument("--bags", type=Path, default=Path("bags"))
+    parser.add_argument("--only", default="", help="comma-separated configurations, e.g. "
+                        "default/full,paper/full (default: all)")  # fmt: skip
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a configuration key changed in every configuration "
+                        "(repeatable), e.g. tracking.coast_s=0")  # fmt: skip
     args = parser.parse_args()
     if args.compare:
         return compare(*args.files)
-    args.files[0].write_text(json.dumps(run_all(args.bags), indent=0, sort_keys=True))
+    only = [n for n in args.only.split(",") if n]
+    changes = {k: yaml.safe_load(v) for k, v in (item.split("=", 1) for item in args.set)}
+    digests = run_all(args.bags, only, changes)
+    args.files[0].write_text(json.dumps(digests, indent=0, sort_keys=True))
     return 0
 
 

@@ -38,6 +38,10 @@ switch:
   crosses its path ahead of it (junction foes), not only for points in its corridor;
 * ``perturbation.turn_forecast`` (off): objects turning (yaw rate from their history) are
   forecast on a circle arc instead of a straight line.
+
+Input handling, for every method and preset alike: ``history`` (velocities where the
+source gives none) and ``tracking.coast_s`` (an object missing from the object list for
+a moment is scored as a predicted, coasted track; docs/perception_noise.md).
 """
 
 from __future__ import annotations
@@ -334,7 +338,7 @@ class TrackingConfig:
     """
 
     coast_s: float = param(
-        0.5, "an object missing from the object list is kept, predicted, this long (0: off)",
+        0.7, "an object missing from the object list is kept, predicted, this long (0: off)",
         "s", 0.0, 5.0,
     )  # fmt: skip
 
