@@ -118,7 +118,9 @@ def test_nan_points_dropped_and_nan_object_rejected(harness: Harness) -> None:
     harness.send(stamp, cloud=pointcloud2_from_points(cloud_points, "ego_vehicle/lidar", stamp),
                  objects=objects)  # fmt: skip
     out = harness.wait_output(stamp)
-    assert out is not None and [o.id for o in out.objects] == ["11", "12"]
+    assert out is not None and [o.id for o in out.objects if o.unseen_s == 0] == ["11", "12"]
+    # the rejected one is at most a coasted track of its last sighting, flagged as such
+    assert all(o.id == "13" and o.unseen_s > 0 for o in out.objects[2:])
     status = harness.wait_status(": tick", "non-finite box")
     assert status is not None
 
@@ -148,7 +150,8 @@ def test_empty_cloud_and_empty_object_list_are_ticked(harness: Harness) -> None:
     cloud = pointcloud2_from_points(np.zeros((0, 4)), "ego_vehicle/lidar", stamp)
     harness.send(stamp, cloud=cloud, objects=empty)
     out = harness.wait_output(stamp)
-    assert out is not None and len(out.objects) == 0
+    # no listed object; the previous tick's objects are at most coasted tracks
+    assert out is not None and all(o.unseen_s > 0 for o in out.objects)
 
 
 def test_unknown_frames_are_reported(harness: Harness) -> None:
