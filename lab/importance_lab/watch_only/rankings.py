@@ -44,7 +44,10 @@ class Scores:
 def estimator_scores(
     bag: Path, stamp_ns: int, config: EstimatorConfig, settings: ReplaySettings
 ) -> Scores:
-    """Replay ``bag`` through the estimator (as ``importance eval``) up to ``stamp_ns``.
+    """Replay ``bag`` through the estimator (as ``importance eval``) up to ``stamp_ns``:
+    the scores of the objects listed there (a coasted track, ``unseen_s > 0``, is the
+    estimator's prediction of an object the list no longer holds, not one SUMO can keep
+    or remove at that frame).
 
     :raises RankingError: no result at that stamp. :raises BagReadError: unreadable bag.
     """
@@ -54,11 +57,12 @@ def estimator_scores(
         raise RankingError(f"{bag}: the estimator gave no result at the annotation stamp "
                            f"{stamp_ns}{why}")  # fmt: skip
     tick, result = replay.frames[stamp_ns]
-    out = frame_outputs(tick, result)
+    listed = {s.id for s in result.scores if s.unseen_s == 0.0}
+    out = {i: o for i, o in frame_outputs(tick, result).items() if i in listed}
     return Scores(
         {i: o.importance for i, o in out.items()},
         {i: o.distance for i, o in out.items()},
-        frozenset(s.id for s in result.scores if s.important),
+        frozenset(s.id for s in result.scores if s.important and s.id in listed),
     )
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from importance_lab.bag.labels import read_labels
 from importance_lab.cli import main
+from importance_lab.evaluation.replay import ReplaySettings, replay_bag
 from importance_lab.scenes import sim
 from importance_lab.scenes.index import read_index
 from importance_lab.scenes.network import sumo_binary
@@ -33,6 +34,7 @@ from importance_lab.watch_only.measure import (
 )
 from importance_lab.watch_only.report import write_report
 from importance_lab.watch_only.world import World
+from importance_node.core.config import EstimatorConfig
 
 NODES = """<nodes>
   <node id="A" x="0" y="0"/><node id="B" x="300" y="0"/><node id="C" x="600" y="0"/>
@@ -254,3 +256,16 @@ def test_scenes_measured_in_worker_processes_equal_the_sequential_run(folder, tm
     assert [s.scene for s in pooled.scenes] == ["good", "other"]
     assert [s.rows for s in pooled.scenes] == [s.rows for s in alone.scenes]
     assert pooled.failures == alone.failures and "zz_nostate" in pooled.failures[0]
+
+
+def test_the_estimator_ranks_only_the_objects_listed_at_the_annotation_frame(repo_root):
+    bags, scene = repo_root / "bags", "scene_2_001"  # one track coasts at that frame
+    stamp = json.loads((bundle_path(bags, scene) / "scene.json").read_text())["stamp_ns"]
+    config, settings = EstimatorConfig(), ReplaySettings.from_node()
+    replay = replay_bag(bags / scene, config, {stamp}, settings, keep_frames=True)
+    tick, result = replay.frames[stamp]
+    coasted = {s.id for s in result.scores if s.unseen_s > 0.0}
+    assert coasted and coasted.isdisjoint(tick.objects.ids)  # the tick: the bag's list
+    scores = rk.estimator_scores(bags / scene, stamp, config, settings)
+    assert set(scores.importance) == {s.id for s in result.scores} - coasted
+    assert scores.flagged <= set(scores.importance)
