@@ -514,6 +514,7 @@ PRESETS: dict[str, dict[str, FlatValue]] = {
         "pedestrian.proximity_range": 20.0,
         "road.enabled": False,
         "combiner.kind": "rule",
+        "tracking.coast_s": 0.0,
     },
 }
 

@@ -254,6 +254,7 @@ def test_defaults_are_the_shipped_estimator_and_paper_is_a_preset():
         "pedestrian.proximity_range": 10.0,
         "planner.yield_to_crossing": False,
         "perturbation.turn_forecast": False,
+        "tracking.coast_s": 0.7,
     }
     defaults = EstimatorConfig().to_flat()
     assert {k: defaults[k] for k in shipped} == shipped
@@ -263,5 +264,6 @@ def test_defaults_are_the_shipped_estimator_and_paper_is_a_preset():
     }
     assert paper["perturbation.conflict_geometry"] == "centre"
     assert paper["interaction.enabled"] is False and paper["pedestrian.method"] == "proximity"
+    assert paper["tracking.coast_s"] == 0.0  # the paper forgets a missed object at once
     with pytest.raises(ValueError, match="preset"):
         preset_config("paperr")

@@ -42,6 +42,7 @@ ADDITION_ROWS: dict[str, str] = {
     "pedestrian_proximity": "pedestrians by proximity only (paper)",
     "no_attention": "w/o attention range (far conflicts count in full)",
     "no_queue": "w/o queue interaction",
+    "no_coasting": "w/o track coasting (a missed object is forgotten at once)",
     "with_yield": "with yielding to crossing objects (off when shipped)",
     "with_turn_forecast": "with turning forecasts on arcs (off when shipped)",
     "with_road": "with the road relation (off when shipped)",

@@ -37,6 +37,7 @@ ADDITION_SWITCHES: dict[str, tuple[str, Any]] = {
         "pedestrian_proximity": "pedestrian.method",
         "no_attention": "interaction.attention_range",
         "no_queue": "interaction.queue",
+        "no_coasting": "tracking.coast_s",
     }.items()
 }
 # trial row -> the one key it switches on: additions built but left off in the shipped
