@@ -4,9 +4,7 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -14,6 +12,7 @@ import pytest
 import rclpy
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.utilities import try_shutdown
+from ros_test_process import ESTIMATOR, estimator_env
 
 from importance_node.parameters import installed_calibration
 from importance_node.params_file import read_params
@@ -77,16 +76,13 @@ def _get(client: AsyncParameterClient, node: rclpy.node.Node, names: list[str]) 
 
 @pytest.mark.slow
 def test_plain_run_and_renamed_run_report_calibrated_values() -> None:
-    env = {
-        **os.environ,
-        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-    }
+    env = estimator_env()
     names = ["estimator.threshold", "estimator.normalization.removal_max"]
     rclpy.init()
     probe = rclpy.create_node("calibration_probe")
     try:
         for node_name, extra in (("importance_estimator", []), ("other", ["-r", "__node:=other"])):
-            cmd = [sys.executable, "-m", "importance_node.ros.main"]
+            cmd = list(ESTIMATOR)
             if extra:
                 cmd += ["--ros-args", *extra]
             proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE,

@@ -5,18 +5,15 @@ refused with that reason while the node keeps its estimator."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from rclpy.utilities import try_shutdown
+from ros_test_process import run_estimator
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
-ROOT = Path(__file__).resolve().parents[2]
 BROKEN = "combiner:\n  version: 1\n  threshold: 0.4\n  bias: 0.0\n  weights: {removal: 1.0}\n"
 
 
@@ -24,14 +21,7 @@ def test_node_refuses_to_start_on_a_broken_combiner_file(tmp_path: Path) -> None
     path = tmp_path / "combiner.yaml"
     path.write_text(BROKEN)
     args = ["-p", "estimator.combiner.kind:=learned", "-p", f"estimator.combiner.file:={path}"]
-    env = {
-        **os.environ,
-        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-    }
-    proc = subprocess.run(
-        [sys.executable, "-m", "importance_node.ros.main", "--ros-args", *args],
-        capture_output=True, text=True, timeout=60, env=env, check=False,
-    )  # fmt: skip
+    proc = run_estimator(args)
     assert proc.returncode == 2, proc.stderr[-1000:]
     assert f"invalid parameters: {path}: combiner.weights.perturbation is missing" in proc.stderr
 

@@ -5,9 +5,6 @@ SHA-256 (issue 14)."""
 from __future__ import annotations
 
 import hashlib
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -15,12 +12,12 @@ import rclpy
 import torch
 from rclpy.parameter import Parameter
 from rclpy.utilities import try_shutdown
+from ros_test_process import run_estimator
 
 from importance_node.core.config import EstimatorConfig
 from importance_node.estimator import ImportanceEstimator
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
-ROOT = Path(__file__).resolve().parents[2]
 
 
 class _Straight(torch.nn.Module):
@@ -64,14 +61,7 @@ def test_node_refuses_to_start_on_a_pin_mismatch(tmp_path: Path) -> None:
         "-p", f"estimator.planner.model_path:={model}",
         "-p", f"estimator.planner.model_sha256:={'ab' * 32}",
     ]  # fmt: skip
-    env = {
-        **os.environ,
-        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-    }
-    proc = subprocess.run(
-        [sys.executable, "-m", "importance_node.ros.main", "--ros-args", *args],
-        capture_output=True, text=True, timeout=60, env=env, check=False,
-    )  # fmt: skip
+    proc = run_estimator(args)
     assert proc.returncode == 2, proc.stderr[-1000:]
     assert "invalid parameters: planner.model_sha256" in proc.stderr
     assert "refusing to load it" in proc.stderr
