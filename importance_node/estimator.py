@@ -243,7 +243,7 @@ class ImportanceEstimator:
 
     def _result(
         self, tick: TickInput, clean: CleanTick, valid: list[int], raw: RawScores,
-        inputs: ScoringInput, coasted: Coasted | None = None,
+        inputs: ScoringInput, coasted: Coasted,
     ) -> ImportanceResult:  # fmt: skip
         cfg = self.config
         distance = np.hypot(clean.boxes[valid, BoxIndex.X], clean.boxes[valid, BoxIndex.Y])
@@ -252,7 +252,6 @@ class ImportanceEstimator:
         scores: list[ObjectScore] = []
         explanations: dict[str, Explanation] = {}
         slot = {i: j for j, i in enumerate(valid)}
-        coasted = coasted or Coasted.empty()
         first_coasted = len(tick.objects) - len(coasted.unseen_s)
         for i, oid in enumerate(tick.objects.ids):
             if i not in slot:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import resource
 import sys
 from dataclasses import dataclass
@@ -42,9 +43,11 @@ class HeapPolicy:
     text: str
 
 
-def _libc() -> ctypes.CDLL | None:
+@functools.cache
+def libc() -> ctypes.CDLL | None:
+    """The process' C library (``errno`` kept for ``ctypes.get_errno``), None if not found."""
     try:
-        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
     except OSError:
         return None
 
@@ -58,8 +61,7 @@ def hold_heap(
     """
     if not sys.platform.startswith("linux"):
         return HeapPolicy(False, f"default allocator kept: not Linux ({sys.platform})")
-    libc = _libc()
-    mallopt = getattr(libc, "mallopt", None)
+    mallopt = getattr(libc(), "mallopt", None)
     if mallopt is None:
         return HeapPolicy(False, "default allocator kept: the C library has no mallopt")
     ok = mallopt(_M_MMAP_THRESHOLD, mmap_threshold) == 1

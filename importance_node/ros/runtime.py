@@ -13,12 +13,10 @@
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import sys
 
 from importance_node.collector import Collection, GcWatch, TickGc, settle_heap
-from importance_node.heap import HeapPolicy, hold_heap, thread_page_faults
+from importance_node.heap import HeapPolicy, hold_heap, libc, thread_page_faults
 
 __all__ = [
     "Collection",
@@ -38,8 +36,5 @@ def name_thread(name: str) -> bool:
     """Give the calling OS thread ``name`` (at most 15 bytes); False where unsupported."""
     if not sys.platform.startswith("linux"):
         return False
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        return int(libc.prctl(_PR_SET_NAME, name.encode()[:15], 0, 0, 0)) == 0
-    except (OSError, AttributeError):
-        return False
+    prctl = getattr(libc(), "prctl", None)
+    return prctl is not None and int(prctl(_PR_SET_NAME, name.encode()[:15], 0, 0, 0)) == 0

@@ -210,10 +210,11 @@ def _harness_cpu() -> dict[str, float]:
             "probe": own.ru_utime + own.ru_stime}  # fmt: skip
 
 
-def _per_sweep_ms(
-    before: dict[str, float], after: dict[str, float], sweeps: int
+def _per_sweep(
+    before: dict[str, float], after: dict[str, float], sweeps: int, scale: float = 1e3
 ) -> dict[str, float]:
-    return {k: round(1e3 * (after[k] - before[k]) / max(sweeps, 1), 1) for k in after}
+    """``scale`` x (after - before) / sweeps per key (default: seconds -> ms per sweep)."""
+    return {k: round(scale * (after[k] - before[k]) / max(sweeps, 1), 1) for k in after}
 
 
 def _wait_settled(probe: Probe, timeout: float) -> None:
@@ -336,17 +337,16 @@ def measure(bag: Path, rate: float, logs: Path, cpu: int | None = None,
         # The node's CPU time while playing (all its threads, DDS included), per sweep: what
         # one core must give it, whatever else runs on the machine.
         "node_cpu_ms_per_sweep": round(1e3 * cpu_used / max(sweeps, 1), 1),
-        "node_cpu_ms_per_sweep_by_thread": _per_sweep_ms(
+        "node_cpu_ms_per_sweep_by_thread": _per_sweep(
             threads_before["cpu"], threads_after["cpu"], sweeps
         ),
         # Pages the node's threads faulted in per sweep (the heap policy keeps them ~0).
-        "node_page_faults_per_sweep_by_thread": {
-            k: round((threads_after["faults"][k] - v) / max(sweeps, 1), 1)
-            for k, v in threads_before["faults"].items()
-        },
+        "node_page_faults_per_sweep_by_thread": _per_sweep(
+            threads_before["faults"], threads_after["faults"], sweeps, scale=1.0
+        ),
         # What the measuring side used meanwhile (unpinned: it may share the node's core):
         # the player process and this process (the probe receives every cloud too).
-        "harness_cpu_ms_per_sweep": _per_sweep_ms(harness_before, harness_after, sweeps),
+        "harness_cpu_ms_per_sweep": _per_sweep(harness_before, harness_after, sweeps),
         **view,
         "node_exit_code": code,
         "loadavg_at_start": [round(x, 2) for x in load],
